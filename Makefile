@@ -1,0 +1,22 @@
+PYTHON ?= python3
+PYTEST  = $(PYTHON) -m pytest
+JOBS   ?= 2
+
+.PHONY: install test test-slow test-all bench paper clean
+
+install:  ## install elgen and its dependencies (incl. dev extras) into the active Python environment
+	$(PYTHON) -m pip install --upgrade pip
+	$(PYTHON) -m pip install -e ".[dev]"
+
+test:  ## the default test suite (under ~10 min on 2 cores)
+	$(PYTEST) -q -n $(JOBS) -m "not slow"
+
+test-slow:  ## long-running tests only
+	$(PYTEST) -q -n $(JOBS) -m slow
+
+test-all:
+	$(PYTEST) -q -n $(JOBS)
+
+clean:
+	rm -rf build dist *.egg-info .pytest_cache
+	find codegen_out -mindepth 1 ! -name README.md -exec rm -rf {} +

@@ -1,0 +1,53 @@
+"""The ``elgen`` command. Each subcommand lives in its own module here and exposes ``register(subparsers)``.
+
+Exit codes: 0 success; 1 a check or verification failed; 2 bad input; 3 run-time failure.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import traceback
+
+from .._version import __version__
+from ..errors import ElgenError
+
+COMMANDS = ["check"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="elgen",
+        description="Event-triggered leader-follower consensus of networked Euler-Lagrange agents: "
+                    "model checks, gain design, generated C, simulation, Lyapunov verification.")
+    parser.add_argument("--version", action="version", version=f"elgen {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except ElgenError as exc:
+        print(f"elgen {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"elgen {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # a bug in elgen, not bad input: say so, keep the details on request
+        if os.environ.get("ELGEN_DEBUG"):
+            traceback.print_exc()
+        print(f"elgen {args.command}: internal error: {type(exc).__name__}: {exc}\n"
+              "(set ELGEN_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

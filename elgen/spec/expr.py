@@ -1,0 +1,315 @@
+"""Whitelist expression parser: strings from spec files to SymPy and CasADi.
+
+Grammar (nothing else is accepted; the text is never given to eval, exec or sympify)::
+
+    expr   := term (('+' | '-') term)*
+    term   := unary (('*' | '/') unary)*
+    unary  := ('+' | '-') unary | power
+    power  := atom (('^' | '**') unary)?          right-associative, binds tighter than unary minus
+    atom   := NUMBER | NAME | FUNC '(' expr ')' | '(' expr ')'
+
+NAME must be a declared symbol or ``pi``; FUNC is one of ``FUNCTIONS``.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Callable, Iterable, Mapping, Union
+
+import casadi as ca
+import sympy as sp
+
+from ..errors import ExpressionError
+
+MAX_LENGTH = 20000
+MAX_DEPTH = 200
+
+FUNCTIONS: dict[str, tuple[Callable, Callable]] = {
+    "sin": (sp.sin, ca.sin),
+    "cos": (sp.cos, ca.cos),
+    "tan": (sp.tan, ca.tan),
+    "exp": (sp.exp, ca.exp),
+    "log": (sp.log, ca.log),
+    "sqrt": (sp.sqrt, ca.sqrt),
+    "abs": (sp.Abs, ca.fabs),
+    "asin": (sp.asin, ca.asin),
+    "acos": (sp.acos, ca.acos),
+    "atan": (sp.atan, ca.atan),
+    "sinh": (sp.sinh, ca.sinh),
+    "cosh": (sp.cosh, ca.cosh),
+    "tanh": (sp.tanh, ca.tanh),
+}
+CONSTANTS = {"pi": (sp.pi, math.pi)}
+
+
+@dataclass(frozen=True)
+class Num:
+    text: str
+
+
+@dataclass(frozen=True)
+class Name:
+    name: str
+
+
+@dataclass(frozen=True)
+class Neg:
+    arg: "Node"
+
+
+@dataclass(frozen=True)
+class BinOp:
+    op: str  # one of + - * / ^
+    left: "Node"
+    right: "Node"
+
+
+@dataclass(frozen=True)
+class Call:
+    func: str
+    arg: "Node"
+
+
+Node = Union[Num, Name, Neg, BinOp, Call]
+
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z0-9_]*)"
+    r"|(?P<op>\*\*|[-+*/^()]))"
+)
+
+
+def _tokenize(text: str) -> list[tuple[str, str, int]]:
+    tokens, pos = [], 0
+    while pos < len(text):
+        if text[pos:].strip() == "":
+            break
+        m = _TOKEN.match(text, pos)
+        if not m:
+            bad = len(text[pos:]) - len(text[pos:].lstrip()) + pos
+            raise ExpressionError(f"unexpected character {text[bad]!r}", text, bad)
+        kind = m.lastgroup
+        start = m.start(kind)
+        tokens.append((kind, m.group(kind), start))
+        pos = m.end()
+    tokens.append(("end", "", len(text)))
+    return tokens
+
+
+class _Parser:
+    def __init__(self, text: str, allowed: set[str] | None):
+        self.text = text
+        self.tokens = _tokenize(text)
+        self.i = 0
+        self.allowed = allowed
+        self.depth = 0
+
+    def peek(self):
+        return self.tokens[self.i]
+
+    def take(self):
+        tok = self.tokens[self.i]
+        self.i += 1
+        return tok
+
+    def expect(self, value: str):
+        kind, val, pos = self.take()
+        if val != value or kind == "end":
+            what = "end of expression" if kind == "end" else repr(val)
+            raise ExpressionError(f"expected {value!r} but found {what}", self.text, pos)
+
+    def parse(self) -> Node:
+        node = self.expr()
+        kind, val, pos = self.peek()
+        if kind != "end":
+            raise ExpressionError(f"unexpected {val!r}", self.text, pos)
+        return node
+
+    def _enter(self, pos: int):
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise ExpressionError(f"expression nested deeper than {MAX_DEPTH} levels", self.text, pos)
+
+    def expr(self) -> Node:
+        self._enter(self.peek()[2])
+        node = self.term()
+        while self.peek()[1] in ("+", "-") and self.peek()[0] == "op":
+            op = self.take()[1]
+            node = BinOp(op, node, self.term())
+        self.depth -= 1
+        return node
+
+    def term(self) -> Node:
+        node = self.unary()
+        while self.peek()[1] in ("*", "/") and self.peek()[0] == "op":
+            op = self.take()[1]
+            node = BinOp(op, node, self.unary())
+        return node
+
+    def unary(self) -> Node:
+        kind, val, pos = self.peek()
+        if kind == "op" and val in ("+", "-"):
+            self.take()
+            self._enter(pos)
+            arg = self.unary()
+            self.depth -= 1
+            return arg if val == "+" else Neg(arg)
+        return self.power()
+
+    def power(self) -> Node:
+        base = self.atom()
+        if self.peek()[0] == "op" and self.peek()[1] in ("^", "**"):
+            self.take()
+            self._enter(self.peek()[2])
+            exponent = self.unary()
+            self.depth -= 1
+            return BinOp("^", base, exponent)
+        return base
+
+    def atom(self) -> Node:
+        kind, val, pos = self.take()
+        if kind == "num":
+            return Num(val)
+        if kind == "name":
+            if val in FUNCTIONS:
+                if self.peek()[1] != "(":
+                    raise ExpressionError(f"function {val!r} must be followed by '('", self.text, pos)
+                self.take()
+                arg = self.expr()
+                if self.peek()[1] == ",":
+                    raise ExpressionError(f"function {val!r} takes one argument", self.text, self.peek()[2])
+                self.expect(")")
+                return Call(val, arg)
+            if self.peek()[1] == "(":
+                raise ExpressionError(
+                    f"{val!r} is not an allowed function (allowed: {', '.join(sorted(FUNCTIONS))})",
+                    self.text, pos)
+            if val in CONSTANTS:
+                return Name(val)
+            if self.allowed is not None and val not in self.allowed:
+                allowed = ", ".join(sorted(self.allowed)) or "none"
+                raise ExpressionError(f"unknown name {val!r} (allowed names: {allowed}, pi)", self.text, pos)
+            return Name(val)
+        if kind == "op" and val == "(":
+            node = self.expr()
+            self.expect(")")
+            return node
+        if kind == "end":
+            raise ExpressionError("unexpected end of expression", self.text, pos)
+        raise ExpressionError(f"unexpected {val!r}", self.text, pos)
+
+
+def parse(text: str, allowed: Iterable[str] | None = None) -> Node:
+    """Parse ``text`` into an AST; ``allowed`` restricts the free names (None: any name)."""
+    if not isinstance(text, str):
+        raise ExpressionError(f"expected an expression string, got {type(text).__name__}", str(text))
+    if len(text) > MAX_LENGTH:
+        raise ExpressionError(f"expression longer than {MAX_LENGTH} characters", text[:40] + "...")
+    if text.strip() == "":
+        raise ExpressionError("empty expression", text)
+    return _Parser(text, None if allowed is None else set(allowed)).parse()
+
+
+def names(node: Node) -> set[str]:
+    """Free names of an AST (constants excluded)."""
+    if isinstance(node, Name):
+        return set() if node.name in CONSTANTS else {node.name}
+    if isinstance(node, Num):
+        return set()
+    if isinstance(node, (Neg, Call)):
+        return names(node.arg)
+    return names(node.left) | names(node.right)
+
+
+def to_sympy(node: Node, symbols: Mapping[str, sp.Expr]) -> sp.Expr:
+    """SymPy expression; decimal literals become exact rationals."""
+    if isinstance(node, Num):
+        return sp.Rational(node.text)
+    if isinstance(node, Name):
+        if node.name in CONSTANTS:
+            return CONSTANTS[node.name][0]
+        return symbols[node.name]
+    if isinstance(node, Neg):
+        return -to_sympy(node.arg, symbols)
+    if isinstance(node, Call):
+        return FUNCTIONS[node.func][0](to_sympy(node.arg, symbols))
+    a, b = to_sympy(node.left, symbols), to_sympy(node.right, symbols)
+    return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b,
+            "/": lambda: a / b, "^": lambda: a ** b}[node.op]()
+
+
+def to_casadi(node: Node, symbols: Mapping[str, ca.SX]):
+    """CasADi SX (or float) expression."""
+    if isinstance(node, Num):
+        return float(node.text)
+    if isinstance(node, Name):
+        if node.name in CONSTANTS:
+            return CONSTANTS[node.name][1]
+        return symbols[node.name]
+    if isinstance(node, Neg):
+        return -to_casadi(node.arg, symbols)
+    if isinstance(node, Call):
+        return FUNCTIONS[node.func][1](to_casadi(node.arg, symbols))
+    a, b = to_casadi(node.left, symbols), to_casadi(node.right, symbols)
+    if node.op == "^":
+        return a ** b
+    return {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b, "/": lambda: a / b}[node.op]()
+
+
+def evaluate(node: Node, values: Mapping[str, float]) -> float:
+    """Plain float evaluation (through the CasADi path, which accepts floats)."""
+    return float(to_casadi(node, values))
+
+
+def sympy_to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, ca.SX], cache: dict | None = None):
+    """Convert a SymPy expression built from ``symbols`` to CasADi SX, node by node.
+
+    Pass the same ``cache`` for several expressions to share common subexpressions."""
+    cache = {} if cache is None else cache
+
+    def conv(e):
+        if e in cache:
+            return cache[e]
+        if e.is_Symbol:
+            out = symbols[e]
+        elif e.is_Number:
+            out = float(e)
+        elif e is sp.pi:
+            out = math.pi
+        elif e.is_Add:
+            out = 0
+            for a in e.args:
+                out = out + conv(a)
+        elif e.is_Mul:
+            out = 1
+            for a in e.args:
+                out = out * conv(a)
+        elif e.is_Pow:
+            base, ex = e.args
+            if ex == 2:
+                b = conv(base)
+                out = b * b
+            elif ex == -1:
+                out = 1 / conv(base)
+            elif ex == sp.Rational(1, 2):
+                out = ca.sqrt(conv(base))
+            else:
+                out = conv(base) ** conv(ex)
+        else:
+            fn = _SYMPY_FUNCS.get(type(e))
+            if fn is None:
+                raise TypeError(f"cannot convert {type(e).__name__} to CasADi: {e}")
+            out = fn(*[conv(a) for a in e.args])
+        cache[e] = out
+        return out
+
+    if isinstance(expr, (int, float)):
+        return float(expr)
+    return conv(expr)
+
+
+_SYMPY_FUNCS = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+    sp.Abs: ca.fabs, sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan,
+    sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh,
+}

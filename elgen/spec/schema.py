@@ -1,0 +1,376 @@
+"""Validated spec dataclasses (DESIGN.md §2) and the validation of each section."""
+from __future__ import annotations
+
+import keyword
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ExpressionError
+from ..network import GraphError, Network
+from . import expr
+from .loader import Sources
+from .table import Table, check_matrix, check_vector
+
+CONTROLLERS = ("variable_gain", "constant_gain", "adaptive")
+TRIGGERS = ("mixed", "state", "time")
+METHODS = ("rk4", "dopri5")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+RESERVED = set(expr.FUNCTIONS) | set(expr.CONSTANTS) | {"t"}
+
+
+# ---------------------------------------------------------------------------------------------
+# agent
+@dataclass(frozen=True)
+class AgentSpec:
+    """An agent model as written: expression ASTs, parameter values, operating range, declared bounds."""
+
+    name: str
+    key: str                       # "agent"
+    file: str                      # file the agent table came from
+    base_dir: Path                 # relative paths inside the agent definition resolve here
+    coordinates: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    parameter_table: np.ndarray    # (n_followers, n_params): one row per follower
+    inertia: tuple | None = None   # p x p ASTs
+    kinetic: Any = None            # AST of T(q, dq)
+    gravity: tuple | None = None   # p ASTs
+    potential: Any = None          # AST of P(q)
+    theta: tuple | None = None     # ((name, AST), ...)
+    define: tuple = ()             # ((name, AST), ...): named subexpressions, in order
+    range_q: np.ndarray = None     # (p, 2)
+    range_dq: np.ndarray = None    # (p, 2)
+    range_default: bool = True
+    bounds: dict = field(default_factory=dict)   # declared k_m, k_M, k_C, k_g
+    description: str = ""
+
+    @property
+    def dof(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def velocities(self) -> tuple[str, ...]:
+        return tuple("d" + c for c in self.coordinates)
+
+
+BOUND_KEYS = ("k_m", "k_M", "k_C", "k_g")
+
+
+def _identifier(value: Any, key: str, sources: Sources, what: str) -> str:
+    if not isinstance(value, str) or not _IDENT.match(value):
+        raise sources.error(key, f"{what} must be an identifier (letters, digits, _), got {value!r}")
+    if value in RESERVED or keyword.iskeyword(value):
+        raise sources.error(key, f"{what} {value!r} is a reserved name (functions, pi, t and Python keywords)")
+    return value
+
+
+def _parse_expr(value: Any, key: str, sources: Sources, allowed: set[str]):
+    if isinstance(value, bool):
+        raise sources.error(key, f"expected an expression string or a number, got a boolean {value!r}")
+    if isinstance(value, (int, float)):
+        if not np.isfinite(value):
+            raise sources.error(key, f"expected a finite number, got {value}")
+        value = repr(float(value))
+    if not isinstance(value, str):
+        raise sources.error(key, f"expected an expression string or a number, got {type(value).__name__}")
+    try:
+        return expr.parse(value, allowed=allowed)
+    except ExpressionError as exc:
+        raise sources.error(key, str(exc)) from None
+
+
+def parse_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> AgentSpec:
+    """Validate an expression-defined agent table (inline or included)."""
+    s = t.sources
+    name = t.string("name", "agent")
+    description = t.string("description", "")
+    coords_raw = t.raw("coordinates")
+    if not isinstance(coords_raw, list) or not coords_raw:
+        raise t.error("coordinates", "expected a non-empty list of coordinate names, e.g. [\"q1\", \"q2\"]")
+    coords = tuple(_identifier(c, f"{t.path('coordinates')}[{i}]", s, "a coordinate name")
+                   for i, c in enumerate(coords_raw))
+    if len(set(coords)) != len(coords):
+        raise t.error("coordinates", f"coordinate names must be unique, got {list(coords)}")
+    p = len(coords)
+    vels = tuple("d" + c for c in coords)
+
+    params = t.sub("parameters")
+    pnames: list[str] = []
+    columns: list[np.ndarray] = []
+    if params is not None:
+        for k in params.data:
+            pkey = params.path(k)
+            _identifier(k, pkey, s, "a parameter name")
+            if k in coords or k in vels:
+                raise s.error(pkey, f"parameter {k!r} clashes with a coordinate or velocity name")
+            columns.append(params.per_follower(k, n_followers))
+            pnames.append(k)
+    table = np.column_stack(columns) if columns else np.zeros((n_followers, 0))
+
+    q_names, all_names, par = set(coords), set(coords) | set(vels) | set(pnames), set(pnames)
+    define = []
+    dt = t.sub("define")
+    if dt is not None:
+        for k in dt.data:
+            dkey = dt.path(k)
+            _identifier(k, dkey, s, "a defined name")
+            if k in all_names:
+                raise s.error(dkey, f"defined name {k!r} clashes with a coordinate, velocity or parameter")
+            define.append((k, _parse_expr(dt.raw(k), dkey, s, all_names)))
+            all_names = all_names | {k}
+    defined = {k for k, _ in define}
+    q_names = q_names | defined   # a define used in M(q) or g(q) must not involve velocities (checked later)
+    inertia = kinetic = gravity = potential = theta = None
+    if t.has("inertia") == t.has("kinetic"):
+        raise t.error(None, "give exactly one of 'inertia' (M(q) as a p x p matrix of expressions) "
+                            "or 'kinetic' (T(q, dq) as one expression)")
+    if t.has("inertia"):
+        raw = t.raw("inertia")
+        key = t.path("inertia")
+        if p == 1 and isinstance(raw, (str, int, float)) and not isinstance(raw, bool):
+            raw = [[raw]]
+        if not isinstance(raw, list) or not all(isinstance(r, list) for r in raw):
+            raise s.error(key, f"expected a {p} x {p} matrix of expressions (a list of {p} rows)")
+        if len(raw) != p or any(len(r) != p for r in raw):
+            shape = f"{len(raw)} rows of lengths {[len(r) for r in raw]}"
+            raise s.error(key, f"expected a {p} x {p} matrix (one row and column per coordinate), got {shape}")
+        inertia = tuple(tuple(_parse_expr(v, f"{key}[{i}][{j}]", s, q_names | par) for j, v in enumerate(r))
+                        for i, r in enumerate(raw))
+    else:
+        kinetic = _parse_expr(t.raw("kinetic"), t.path("kinetic"), s, all_names)
+    if t.has("gravity") and t.has("potential"):
+        raise t.error(None, "give at most one of 'gravity' (g(q) as p expressions) or 'potential' (P(q))")
+    if t.has("gravity"):
+        raw = t.raw("gravity")
+        key = t.path("gravity")
+        if p == 1 and not isinstance(raw, list):
+            raw = [raw]
+        if not isinstance(raw, list) or len(raw) != p:
+            raise s.error(key, f"expected a list of {p} expressions (one per coordinate)")
+        gravity = tuple(_parse_expr(v, f"{key}[{i}]", s, q_names | par) for i, v in enumerate(raw))
+    elif t.has("potential"):
+        potential = _parse_expr(t.raw("potential"), t.path("potential"), s, q_names | par)
+
+    th = t.sub("theta")
+    if th is not None:
+        if not th.data:
+            raise th.error(None, "theta is empty; omit it to derive the parameters automatically")
+        items = []
+        for k in th.data:
+            _identifier(k, th.path(k), s, "a theta name")
+            items.append((k, _parse_expr(th.raw(k), th.path(k), s, par)))
+        theta = tuple(items)
+
+    range_q, range_dq, range_default = np.tile([-np.pi, np.pi], (p, 1)), np.tile([-1.0, 1.0], (p, 1)), True
+    rng = t.sub("range")
+    if rng is not None:
+        for nm in ("q", "dq"):
+            if rng.has(nm):
+                box = rng.matrix(nm, (p, 2))
+                bad = np.nonzero(box[:, 0] >= box[:, 1])[0]
+                if len(bad):
+                    i = int(bad[0])
+                    raise rng.error(f"{nm}", f"row {i}: lower bound {box[i, 0]:g} must be below the upper "
+                                             f"bound {box[i, 1]:g}")
+                if nm == "q":
+                    range_q, range_default = box, False
+                else:
+                    range_dq = box
+        rng.finish()
+
+    bounds = {}
+    b = t.sub("bounds")
+    if b is not None:
+        for k in BOUND_KEYS:
+            if b.has(k):
+                bounds[k] = b.number(k, positive=(k != "k_g"), nonnegative=True)
+        b.finish()
+        if "k_m" in bounds and "k_M" in bounds and bounds["k_m"] > bounds["k_M"]:
+            raise b.error(None, f"declared k_m = {bounds['k_m']:g} exceeds k_M = {bounds['k_M']:g}")
+
+    t.finish()
+    return AgentSpec(name=name, key=t.key, file=s.file_for(t.key), base_dir=base_dir, coordinates=coords,
+                     parameter_names=tuple(pnames), parameter_table=table, inertia=inertia, kinetic=kinetic,
+                     gravity=gravity, potential=potential, theta=theta, define=tuple(define), range_q=range_q, range_dq=range_dq,
+                     range_default=range_default, bounds=bounds, description=description)
+
+
+# ---------------------------------------------------------------------------------------------
+# network
+def parse_network(t: Table) -> Network:
+    has_l, has_e = t.has("laplacian"), t.has("edges")
+    if has_l == has_e:
+        raise t.error(None, "give exactly one of 'laplacian' ((n+1) x (n+1), row/column 0 = leader) "
+                            "or 'edges' ([[i, j, a_ij], ...]: follower i senses agent j)")
+    try:
+        if has_l:
+            L = t.matrix("laplacian")
+            if L.shape[0] != L.shape[1]:
+                raise t.error("laplacian", f"expected a square (n+1) x (n+1) matrix, got {L.shape[0]} x {L.shape[1]}")
+            net = Network(L)
+        else:
+            raw = t.raw("edges")
+            if not isinstance(raw, list) or not raw:
+                raise t.error("edges", "expected a non-empty list of [i, j, a_ij] triples")
+            followers = t.integer("followers", None, minimum=1)
+            for k, e in enumerate(raw):
+                if not isinstance(e, list):
+                    raise t.error("edges", f"edge {k} = {e!r}: expected [i, j] or [i, j, a_ij]")
+                for v in e:
+                    if isinstance(v, (int, float)) and not isinstance(v, bool) and not np.isfinite(v):
+                        raise t.error("edges", f"edge {k} = {e}: expected finite numbers")
+            net = Network.from_edges(raw, followers)
+    except GraphError as exc:
+        raise t.error("laplacian" if has_l else "edges", str(exc)) from None
+    t.finish(("followers",))
+    return net
+
+
+# ---------------------------------------------------------------------------------------------
+# controller and trigger
+@dataclass(frozen=True)
+class ControllerSpec:
+    kind: str
+    alpha: float | None = None            # variable_gain: μ̇ = α‖q̇‖² ; adaptive: q̇_r = -α Σ a_ij (q_i - q_j)
+    mu0: np.ndarray | None = None         # variable_gain: μ_i(0), shape (n,)
+    mu: float | None = None               # constant_gain
+    K: np.ndarray | None = None           # adaptive: (n, p, p) symmetric positive definite
+    Lambda: Any = None                    # adaptive: raw value, shaped once the number of Θ entries is known
+    theta_hat0: Any = None                # adaptive: raw value, shaped likewise
+    key: str = "controller"
+
+
+@dataclass(frozen=True)
+class TriggerSpec:
+    kind: str
+    beta: np.ndarray | None = None        # variable_gain: β_i, (n,)
+    beta1: np.ndarray | None = None       # constant_gain (n,)
+    beta2: np.ndarray | None = None       # constant_gain (n,)
+    gamma: np.ndarray | None = None       # adaptive: 0 < γ_i < 1, (n,)
+    omega_scale: np.ndarray | None = None  # κ_i (variable_gain), a_i (constant_gain), σ_i (adaptive)
+    omega_rate: np.ndarray | None = None   # ε_i, κ_i, κ_i
+    key: str = "trigger"
+
+
+def spd_blocks(value: Any, key: str, sources: Sources, n: int, size: int, what: str) -> np.ndarray:
+    """A number c (c·I), a list of ``size`` diagonal entries, a size x size matrix, or a list of n such
+    matrices (one per follower). Returns (n, size, size), each symmetric positive definite."""
+    def one(v, k):
+        if isinstance(v, list) and v and all(isinstance(r, list) for r in v):
+            m = check_matrix(v, k, sources, (size, size))
+        elif isinstance(v, list):
+            if len(v) != size:
+                raise sources.error(k, f"expected {what} as a number, a list of {size} diagonal entries or a "
+                                       f"{size} x {size} matrix, got a list of {len(v)}")
+            m = np.diag(check_matrix([v], k, sources, (1, size))[0])
+        else:
+            m = check_matrix([[v]], k, sources, (1, 1))[0, 0] * np.eye(size)
+        if not np.allclose(m, m.T, rtol=1e-12, atol=1e-12):
+            raise sources.error(k, f"{what} must be symmetric")
+        lam = np.linalg.eigvalsh(m)
+        if lam[0] <= 0:
+            raise sources.error(k, f"{what} must be positive definite (smallest eigenvalue {lam[0]:g})")
+        return m
+
+    per_follower = (isinstance(value, list) and value and all(
+        isinstance(v, list) and v and all(isinstance(r, list) for r in v) for v in value))
+    if per_follower:
+        if len(value) != n:
+            raise sources.error(key, f"expected one {size} x {size} matrix per follower ({n}), got {len(value)}")
+        return np.stack([one(v, f"{key}[{i}]") for i, v in enumerate(value)])
+    return np.repeat(one(value, key)[None], n, axis=0)
+
+
+def parse_controller(t: Table, n: int, p: int) -> ControllerSpec:
+    kind = t.string("kind", choices=CONTROLLERS)
+    if kind == "variable_gain":
+        out = ControllerSpec(kind, alpha=t.number("alpha", positive=True),
+                             mu0=t.per_follower("mu0", n, 0.0, nonnegative=True))
+    elif kind == "constant_gain":
+        out = ControllerSpec(kind, mu=t.number("mu", positive=True))
+    else:
+        K = spd_blocks(t.raw("K"), t.path("K"), t.sources, n, p, "K")
+        out = ControllerSpec(kind, alpha=t.number("alpha", positive=True), K=K,
+                             Lambda=t.raw("Lambda", 1.0), theta_hat0=t.raw("theta_hat0", 0.0))
+    t.finish()
+    return out
+
+
+def parse_trigger(t: Table, controller: str, n: int) -> TriggerSpec:
+    kind = t.string("kind", choices=TRIGGERS)
+    need_state, need_time = kind in ("mixed", "state"), kind in ("mixed", "time")
+
+    def opt(name, need, **checks):
+        if need:
+            return t.per_follower(name, n, **checks)
+        return t.per_follower(name, n, None, **checks) if t.has(name) else None
+
+    scale = rate = None
+    om = t.sub("omega", required=need_time)
+    if om is not None:
+        scale = om.per_follower("scale", n, positive=True)
+        rate = om.per_follower("rate", n, positive=True)
+        om.finish()
+    if controller == "variable_gain":
+        out = TriggerSpec(kind, beta=opt("beta", need_state, positive=True), omega_scale=scale, omega_rate=rate)
+    elif controller == "constant_gain":
+        out = TriggerSpec(kind, beta1=opt("beta1", need_state, nonnegative=True),
+                          beta2=opt("beta2", need_state, nonnegative=True), omega_scale=scale, omega_rate=rate)
+    else:
+        out = TriggerSpec(kind, gamma=opt("gamma", need_state, lo=0.0, hi=1.0, open_lo=True, open_hi=True),
+                          omega_scale=scale, omega_rate=rate)
+    t.finish()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# initial conditions and simulation settings
+@dataclass(frozen=True)
+class InitialSpec:
+    leader: np.ndarray   # (p,) stationary leader position q_0
+    q: np.ndarray        # (n, p)
+    dq: np.ndarray       # (n, p)
+
+
+def _agent_rows(t: Table, name: str, n: int, p: int) -> np.ndarray:
+    raw = t.raw(name)
+    if p == 1 and isinstance(raw, list) and raw and not any(isinstance(r, list) for r in raw):
+        raw = [[v] for v in raw]
+    return check_matrix(raw, t.path(name), t.sources, (n, p))
+
+
+def parse_initial(t: Table, n: int, p: int) -> InitialSpec:
+    leader = t.raw("leader")
+    if p == 1 and not isinstance(leader, list):
+        leader = [leader]
+    out = InitialSpec(leader=check_vector(leader, t.path("leader"), t.sources, p),
+                      q=_agent_rows(t, "q", n, p), dq=_agent_rows(t, "dq", n, p))
+    t.finish()
+    return out
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    t_end: float = 30.0
+    method: str = "rk4"
+    step: float = 5e-5
+    rtol: float = 1e-8
+    atol: float = 1e-10
+
+
+def parse_simulation(t: Table | None) -> SimulationSpec:
+    if t is None:
+        return SimulationSpec()
+    d = SimulationSpec()
+    out = SimulationSpec(t_end=t.number("t_end", d.t_end, positive=True),
+                         method=t.string("method", d.method, choices=METHODS),
+                         step=t.number("step", d.step, positive=True),
+                         rtol=t.number("rtol", d.rtol, positive=True),
+                         atol=t.number("atol", d.atol, positive=True))
+    if out.method == "rk4" and out.step > out.t_end:
+        raise t.error("step", f"step {out.step:g} is longer than t_end {out.t_end:g}")
+    t.finish()
+    return out
