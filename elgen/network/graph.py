@@ -220,7 +220,7 @@ class Network:
             return None
         k = int(np.argmax(bad))
         i, j = int(D.row[k]), int(D.col[k])
-        return i + 1, j + 1, float(-L22[i, j]), float(-L22[j, i])
+        return i + 1, j + 1, float(-L22[i, j]) + 0.0, float(-L22[j, i]) + 0.0
 
     @property
     def follower_undirected(self) -> bool:

@@ -23,7 +23,7 @@ import sympy as sp
 from ..errors import ExpressionError
 
 MAX_LENGTH = 20000
-MAX_DEPTH = 200
+MAX_DEPTH = 100
 
 FUNCTIONS: dict[str, tuple[Callable, Callable]] = {
     "sin": (sp.sin, ca.sin),
@@ -79,8 +79,9 @@ _TOKEN = re.compile(
 )
 
 
-def _tokenize(text: str) -> list[tuple[str, str, int]]:
-    tokens, pos = [], 0
+def _tokens(text: str):
+    """Lazy tokenizer: errors surface where the parser reaches them (a call is reported as a call)."""
+    pos = 0
     while pos < len(text):
         if text[pos:].strip() == "":
             break
@@ -89,27 +90,26 @@ def _tokenize(text: str) -> list[tuple[str, str, int]]:
             bad = len(text[pos:]) - len(text[pos:].lstrip()) + pos
             raise ExpressionError(f"unexpected character {text[bad]!r}", text, bad)
         kind = m.lastgroup
-        start = m.start(kind)
-        tokens.append((kind, m.group(kind), start))
+        yield kind, m.group(kind), m.start(kind)
         pos = m.end()
-    tokens.append(("end", "", len(text)))
-    return tokens
+    yield "end", "", len(text)
 
 
 class _Parser:
     def __init__(self, text: str, allowed: set[str] | None):
         self.text = text
-        self.tokens = _tokenize(text)
-        self.i = 0
+        self._stream = _tokens(text)
+        self._next = next(self._stream)
         self.allowed = allowed
         self.depth = 0
 
     def peek(self):
-        return self.tokens[self.i]
+        return self._next
 
     def take(self):
-        tok = self.tokens[self.i]
-        self.i += 1
+        tok = self._next
+        if tok[0] != "end":
+            self._next = next(self._stream)
         return tok
 
     def expect(self, value: str):
