@@ -3,6 +3,7 @@ initial conditions and simulation settings. ``load_spec`` is the only way in."""
 from __future__ import annotations
 
 import copy
+import json
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -15,6 +16,9 @@ from .loader import Sources, apply_overrides, normalise_overrides, read_toml, re
 from .schema import (AgentSpec, ControllerSpec, InitialSpec, SimulationSpec, TriggerSpec, parse_agent,
                      parse_controller, parse_initial, parse_network, parse_simulation, parse_trigger, spd_blocks)
 from .table import Table, check_matrix, check_vector
+
+_MODEL_CACHE: dict = {}
+_MODEL_CACHE_SIZE = 16
 
 TOP_LEVEL = ("name", "description", "agent", "network", "controller", "trigger", "initial", "simulation")
 
@@ -62,9 +66,19 @@ class Spec:
     # -- derived objects -----------------------------------------------------------------------
     @cached_property
     def agent(self):
-        """The AgentModel (CasADi SX, NumPy evaluation helpers), built on first use."""
+        """The AgentModel (CasADi SX, NumPy evaluation helpers), built on first use.
+
+        Models are cached per process by their agent definition, so the many specs of a sweep that
+        differ only in gains or initial conditions share one model."""
         from ..model import build_agent
-        return build_agent(self.agent_spec, self.sources)
+        key = json.dumps(self.data.get("agent"), sort_keys=True, default=str) + "|" + str(self.agent_dir)
+        model = _MODEL_CACHE.get(key)
+        if model is None:
+            model = build_agent(self.agent_spec, self.sources)
+            if len(_MODEL_CACHE) >= _MODEL_CACHE_SIZE:
+                _MODEL_CACHE.pop(next(iter(_MODEL_CACHE)))
+            _MODEL_CACHE[key] = model
+        return model
 
     @property
     def n(self) -> int:

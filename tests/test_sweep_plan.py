@@ -1,0 +1,116 @@
+"""Sweep plans: grids, random draws, random digraphs, stable ids, the results store, bad --vary input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import elgen
+from elgen.cli import main
+from elgen.errors import SpecError
+from elgen.network import Network
+from elgen.sweep.plan import RandomGraph, build_plan, parse_vary, random_digraph
+from elgen.sweep.store import ResultStore
+
+from conftest import PAPER
+
+SIM2 = PAPER / "sim2_directed.toml"
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return elgen.load_spec(SIM2)
+
+
+def test_grid_is_cartesian_and_ids_stable(spec):
+    plan = build_plan(spec, ["controller.mu=2:8:4", "trigger.beta1=[0.1, 0.3]"])
+    assert len(plan.points) == 8
+    mus = sorted({p.overrides["controller.mu"] for p in plan.points})
+    np.testing.assert_allclose(mus, [2, 4, 6, 8])
+    again = build_plan(spec, ["controller.mu=2:8:4", "trigger.beta1=[0.1, 0.3]"])
+    assert [p.id for p in plan.points] == [p.id for p in again.points]
+    assert len({p.id for p in plan.points}) == 8
+
+
+def test_log_grid():
+    axis = parse_vary("trigger.beta1=0.01:1:3:log")
+    np.testing.assert_allclose(axis.values, [0.01, 0.1, 1.0])
+
+
+def test_random_samples_reproducible_and_in_range(spec):
+    a = build_plan(spec, samples=5, seed=3, randoms=["initial.q=-1:1", "controller.mu=3:5"])
+    b = build_plan(spec, samples=5, seed=3, randoms=["initial.q=-1:1", "controller.mu=3:5"])
+    c = build_plan(spec, samples=5, seed=4, randoms=["initial.q=-1:1", "controller.mu=3:5"])
+    assert [p.overrides for p in a.points] == [p.overrides for p in b.points]
+    assert [p.id for p in a.points] != [p.id for p in c.points]
+    for p in a.points:
+        q = np.array(p.overrides["initial.q"])
+        assert q.shape == (5, 2) and np.all(np.abs(q) <= 1)
+        assert 3 <= p.overrides["controller.mu"] <= 5
+        s = spec.with_overrides(p.overrides)        # every sample is a valid spec
+        np.testing.assert_allclose(s.initial.q, q)
+
+
+def test_grid_times_samples(spec):
+    plan = build_plan(spec, ["controller.mu=2:4:2"], samples=3, randoms=["trigger.beta2=0.1:0.2"])
+    assert len(plan.points) == 6
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 30), st.floats(0, 0.5), st.integers(0, 10_000), st.booleans())
+def test_random_digraphs_have_a_spanning_tree(n, density, seed, undirected):
+    edges = random_digraph(n, RandomGraph(density=density, undirected=undirected), np.random.default_rng(seed))
+    net = Network.from_edges(edges, n)          # raises when there is no spanning tree from the leader
+    assert net.unreachable_from_leader() == []
+    assert net.follower_undirected or not undirected
+
+
+def test_random_graph_samples_are_valid_specs(spec):
+    plan = build_plan(spec, samples=4, graph=RandomGraph(density=0.3))
+    for p in plan.points:
+        s = spec.with_overrides(p.overrides)
+        assert s.network.n == 5
+
+
+@pytest.mark.parametrize("args, key, fragment", [
+    (["--vary", "controller.muu=1:2:3"], "controller.muu", "unknown key"),
+    (["--vary", "controller.mu=1:2"], "controller.mu", "LO:HI:N"),
+    (["--vary", "controller.mu=1:2:0"], "controller.mu", "positive integer"),
+    (["--vary", "controller.mu=a:2:3"], "controller.mu", "LO:HI:N"),
+    (["--vary", "controller.mu=-1:2:3"], "controller.mu", "positive"),
+    (["--vary", "controller.mu=0:1:3:log"], "controller.mu", "log grid"),
+    (["--vary", "nosuch.key=1:2:2"], "nosuch.key", "unknown key"),
+    (["--vary", "trigger.beta1=[]"], "trigger.beta1", "empty"),
+    (["--vary", "controller.mu"], "controller.mu", "KEY=LO:HI:N"),
+    (["--random", "controller.mu=2:1", "--samples", "2"], "controller.mu", "below HI"),
+    (["--random", "controller.mu=1:2"], "--samples", "need --samples"),
+    (["--random-graph", "2", "--samples", "2"], "--random-graph", "[0, 1]"),
+    ([], "--vary", "nothing to sweep"),
+    (["--vary", "controller.mu=1:2:2", "--vary", "controller.mu=3:4:2"], "controller.mu", "twice"),
+])
+def test_bad_vary_exit_2_names_the_key(tmp_path, capsys, args, key, fragment):
+    code = main(["sweep", str(SIM2), "--out", str(tmp_path / "o"), *args])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert key in err and fragment in err, err
+    assert "Traceback" not in err
+
+
+def test_store_resume_and_refusal(tmp_path, spec):
+    plan = build_plan(spec, ["controller.mu=2:8:4"])
+    store = ResultStore(tmp_path, plan, spec.name)
+    p0 = plan.points[0]
+    store.append({"id": p0.id, "index": 0, **p0.values, "status": "ok", "converged": True, "events_total": 3,
+                  "events_per_agent": [1, 2]})
+    # a crash mid-line: the half line is dropped on reopen and the finished row kept
+    with open(store.csv_path, "a") as f:
+        f.write(f"{plan.points[1].id},1,4.0,o")
+    store2 = ResultStore(tmp_path, plan, spec.name)
+    assert store2.done_ids() == {p0.id}
+    df = store2.finalize()
+    assert len(df) == 1 and df.loc[0, "events_per_agent"] == [1, 2]
+    assert (tmp_path / "results.parquet").exists()
+    other = build_plan(spec, ["controller.mu=2:8:5"])
+    with pytest.raises(SpecError, match="different sweep"):
+        ResultStore(tmp_path, other, spec.name)
