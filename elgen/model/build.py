@@ -1,4 +1,5 @@
-"""Build an AgentModel from an expression-defined AgentSpec (SymPy derivation, CasADi result)."""
+"""Build an AgentModel from an expression-defined AgentSpec (SymPy derivation, CasADi result), or from a
+URDF agent (elgen.model.urdf_model)."""
 from __future__ import annotations
 
 import casadi as ca
@@ -7,10 +8,12 @@ import sympy as sp
 
 from ..spec.expr import sympy_to_casadi
 from ..spec.schema import AgentSpec
+from ..spec.urdf_agent import UrdfAgentSpec
 from .agent import AgentModel, SymbolicModel
 from .lagrange import derive
 from .regressor import (DeclaredThetaError, NotLinearInParameters, base_parameters, declared_regressor,
                         numeric_sampler, split_linear)
+from .urdf_model import build_urdf_agent
 
 SEED = 20260101
 
@@ -31,7 +34,9 @@ def to_sx(mat: sp.Matrix, table: dict, cache: dict) -> ca.SX:
     return out
 
 
-def build_agent(spec: AgentSpec, sources) -> AgentModel:
+def build_agent(spec: AgentSpec | UrdfAgentSpec, sources) -> AgentModel:
+    if isinstance(spec, UrdfAgentSpec):
+        return build_urdf_agent(spec)
     d = derive(spec, sources)
     p = len(d.q)
     x = [sp.Dummy(f"x{i + 1}", real=True) for i in range(p)]

@@ -164,7 +164,22 @@ def parse_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> Agent
             items.append((k, _parse_expr(th.raw(k), th.path(k), s, par)))
         theta = tuple(items)
 
-    range_q, range_dq, range_default = np.tile([-np.pi, np.pi], (p, 1)), np.tile([-1.0, 1.0], (p, 1)), True
+    range_q, range_dq, range_default = parse_range(t, p)
+    bounds = parse_bounds(t)
+
+    t.finish()
+    return AgentSpec(name=name, key=t.key, file=s.file_for(t.key), base_dir=base_dir, coordinates=coords,
+                     parameter_names=tuple(pnames), parameter_table=table, inertia=inertia, kinetic=kinetic,
+                     gravity=gravity, potential=potential, theta=theta, define=tuple(define), range_q=range_q, range_dq=range_dq,
+                     range_default=range_default, bounds=bounds, description=description)
+
+
+def parse_range(t: Table, p: int, default_q: np.ndarray | None = None, default_dq: np.ndarray | None = None):
+    """``[agent.range]``: q and dq boxes (p x 2). Returns (range_q, range_dq, range_default), where
+    range_default says that q was not given (defaults: [-pi, pi] and [-1, 1] per coordinate)."""
+    range_q = np.tile([-np.pi, np.pi], (p, 1)) if default_q is None else default_q
+    range_dq = np.tile([-1.0, 1.0], (p, 1)) if default_dq is None else default_dq
+    range_default = True
     rng = t.sub("range")
     if rng is not None:
         for nm in ("q", "dq"):
@@ -180,7 +195,11 @@ def parse_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> Agent
                 else:
                     range_dq = box
         rng.finish()
+    return range_q, range_dq, range_default
 
+
+def parse_bounds(t: Table) -> dict:
+    """``[agent.bounds]``: declared k_m, k_M, k_C, k_g."""
     bounds = {}
     b = t.sub("bounds")
     if b is not None:
@@ -190,12 +209,7 @@ def parse_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> Agent
         b.finish()
         if "k_m" in bounds and "k_M" in bounds and bounds["k_m"] > bounds["k_M"]:
             raise b.error(None, f"declared k_m = {bounds['k_m']:g} exceeds k_M = {bounds['k_M']:g}")
-
-    t.finish()
-    return AgentSpec(name=name, key=t.key, file=s.file_for(t.key), base_dir=base_dir, coordinates=coords,
-                     parameter_names=tuple(pnames), parameter_table=table, inertia=inertia, kinetic=kinetic,
-                     gravity=gravity, potential=potential, theta=theta, define=tuple(define), range_q=range_q, range_dq=range_dq,
-                     range_default=range_default, bounds=bounds, description=description)
+    return bounds
 
 
 # ---------------------------------------------------------------------------------------------

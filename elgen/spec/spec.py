@@ -15,6 +15,7 @@ from .loader import Sources, apply_overrides, normalise_overrides, read_toml, re
 from .schema import (AgentSpec, ControllerSpec, InitialSpec, SimulationSpec, TriggerSpec, parse_agent,
                      parse_controller, parse_initial, parse_network, parse_simulation, parse_trigger, spd_blocks)
 from .table import Table, check_matrix, check_vector
+from .urdf_agent import UrdfAgentSpec, is_urdf_agent, parse_urdf_agent
 
 TOP_LEVEL = ("name", "description", "agent", "network", "controller", "trigger", "initial", "simulation")
 
@@ -38,7 +39,8 @@ class Spec:
         self.network: Network = parse_network(top.sub("network", required=True))
         n = self.network.n
         agent_table = top.sub("agent", required=True)
-        self.agent_spec: AgentSpec = parse_agent(agent_table, n, self.agent_dir)
+        parse = parse_urdf_agent if is_urdf_agent(agent_table) else parse_agent
+        self.agent_spec: AgentSpec | UrdfAgentSpec = parse(agent_table, n, self.agent_dir)
         p = self.agent_spec.dof
 
         ct = top.sub("controller")
