@@ -108,7 +108,7 @@ def parse_urdf_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> 
         chain = extract_chain(parse_urdf(path), base, tip)
     except UrdfError as exc:
         key = t.path(exc.argument) if exc.argument and t.has(exc.argument) else ukey
-        raise s.error(key, f"URDF '{path}': {exc}") from None
+        raise s.error(key, str(exc)) from None
     p = chain.dof
     coords = _coordinates(chain)
     lim_q, lim_dq, complete = _limits(chain)

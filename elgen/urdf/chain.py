@@ -77,13 +77,17 @@ def _standard(link, R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.array([m, *(m * c), Io[0, 0], Io[0, 1], Io[1, 1], Io[0, 2], Io[1, 2], Io[2, 2]])
 
 
+def _require_link(robot: Robot, role: str, name: str) -> None:
+    if name not in robot.links:
+        names = list(robot.links)
+        close = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
+        raise UrdfError(f"the {role} link '{name}' is not defined in the URDF (links: {close})", argument=role)
+
+
 def chain_path(robot: Robot, base: str, tip: str) -> list:
     """Joints from base down to tip. Errors name the link or joint that breaks the chain."""
-    for role, name in (("base", base), ("tip", tip)):
-        if name not in robot.links:
-            names = list(robot.links)
-            close = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
-            raise UrdfError(f"the {role} link '{name}' is not defined in the URDF (links: {close})", argument=role)
+    _require_link(robot, "base", base)
+    _require_link(robot, "tip", tip)
     if base == tip:
         raise UrdfError(f"base and tip are the same link '{base}': there are no joints between them", argument="tip")
     path, seen, link = [], [tip], tip
@@ -105,12 +109,21 @@ def chain_path(robot: Robot, base: str, tip: str) -> list:
 def extract_chain(robot: Robot, base: str | None = None, tip: str | None = None) -> SerialChain:
     """The serial chain from ``base`` (default: the root link) to ``tip`` (default: the end of the only
     chain of moving joints below base)."""
+    try:
+        return _extract(robot, base, tip)
+    except UrdfError as exc:
+        exc.path = robot.path
+        raise
+
+
+def _extract(robot: Robot, base: str | None, tip: str | None) -> SerialChain:
     if base is None:
         roots = robot.roots
         if len(roots) != 1:
             what = "no link is a root: the joints form a loop" if not roots else f"several roots {roots}"
             raise UrdfError(f"cannot choose the base link ({what}); give 'base'", argument="base")
         base = roots[0]
+    _require_link(robot, "base", base)
     if tip is None:
         tip = _default_tip(robot, base)
     path = chain_path(robot, base, tip)

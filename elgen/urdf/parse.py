@@ -21,12 +21,16 @@ XACRO_NS = "http://www.ros.org/wiki/xacro"
 
 class UrdfError(ValueError):
     """Malformed or unsupported URDF. ``element`` names the offending link or joint (or None);
-    ``argument`` is "base" or "tip" when that choice, not the file, is at fault."""
+    ``argument`` is "base" or "tip" when that choice, not the file, is at fault; ``path`` the file."""
 
-    def __init__(self, message: str, element: str | None = None, argument: str | None = None):
-        self.element = element
-        self.argument = argument
-        super().__init__(f"{element}: {message}" if element else message)
+    def __init__(self, message: str, element: str | None = None, argument: str | None = None,
+                 path: Path | None = None):
+        self.reason, self.element, self.argument, self.path = message, element, argument, path
+        super().__init__(message)
+
+    def __str__(self) -> str:
+        where = [f"URDF '{self.path}'"] if self.path is not None else []
+        return ": ".join(where + ([self.element] if self.element else []) + [self.reason])
 
 
 @dataclass(frozen=True)
@@ -197,21 +201,29 @@ def parse_urdf(path: str | Path) -> Robot:
     from defusedxml.ElementTree import parse
 
     path = Path(path)
+    try:
+        return _parse(path, parse, DefusedXmlException)
+    except UrdfError as exc:
+        exc.path = path
+        raise
+
+
+def _parse(path: Path, parse, DefusedXmlException) -> Robot:
     if not path.is_file():
-        raise UrdfError(f"URDF file '{path}' does not exist" if not path.exists() else f"'{path}' is not a file")
+        raise UrdfError("the file does not exist" if not path.exists() else "this is not a file")
     try:
         root = parse(str(path)).getroot()
     except ET.ParseError as exc:
-        raise UrdfError(f"'{path}' is not well-formed XML: {exc}") from None
+        raise UrdfError(f"not well-formed XML: {exc}") from None
     except DefusedXmlException as exc:
-        raise UrdfError(f"'{path}' uses a forbidden XML construct ({type(exc).__name__}: entity or external "
+        raise UrdfError(f"forbidden XML construct ({type(exc).__name__}: entity declarations and external "
                         "references are not read)") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise UrdfError(f"cannot read '{path}': {exc}") from None
+        raise UrdfError(f"cannot read the file: {exc}") from None
     if root.tag.startswith("{" + XACRO_NS + "}") or any(str(t.tag).startswith("{" + XACRO_NS) for t in root.iter()):
-        raise UrdfError(f"'{path}' is a xacro file: expand it first (xacro robot.urdf.xacro > robot.urdf)")
+        raise UrdfError("this is a xacro file: expand it first (xacro robot.urdf.xacro > robot.urdf)")
     if root.tag != "robot":
-        raise UrdfError(f"'{path}': the root element is <{root.tag}>, expected <robot>")
+        raise UrdfError(f"the root element is <{root.tag}>, expected <robot>")
     links: dict = {}
     for el in root.findall("link"):
         name = el.get("name")
@@ -221,7 +233,7 @@ def parse_urdf(path: str | Path) -> Robot:
             raise UrdfError("is defined twice", f"link '{name}'")
         links[name] = Link(name=name, inertial=_inertial(el, f"link '{name}'"))
     if not links:
-        raise UrdfError(f"'{path}' defines no <link>")
+        raise UrdfError("the file defines no <link>")
     joints: dict = {}
     for el in root.findall("joint"):
         j = _joint(el, links)
