@@ -28,6 +28,7 @@ CASES = {
     "ur5e": (AGENTS / "ur5e.urdf", {"base": "base_link", "tip": "wrist_3_link"}, "base_link", ()),
     "ur5e_no_gravity": (AGENTS / "ur5e.urdf", {"gravity": 0.0}, "base_link", ()),
     "zoo": (None, {"base": ZOO_BASE, "tip": ZOO_TIP}, ZOO_BASE, ZOO_LOCKED),
+    "ur5e_armature": (AGENTS / "ur5e.urdf", {"armature": [0.1, 0.12, 0.09, 0.03, 0.02, 0.01]}, "base_link", ()),
 }
 
 
@@ -40,7 +41,7 @@ def case(request, tmp_path_factory):
     spec = urdf_spec(path, **agent)
     model = spec.agent
     gravity = spec.agent_spec.gravity
-    ref = pinocchio_model(path, gravity, base, locked)
+    ref = pinocchio_model(path, gravity, base, locked, agent.get("armature"))
     return request.param, spec, model, ref
 
 
@@ -65,7 +66,9 @@ def test_chain_matches_pinocchio_joints(case):
 def test_standard_parameters_match_pinocchio(case):
     """Fixed-joint merging, inertial rpy and the parallel-axis shift give Pinocchio's per-joint parameters."""
     name, spec, model, ref = case
-    assert rel(model.param_values, pin_params(ref)) <= TOL
+    n = 10 * model.dof
+    assert rel(model.param_values[:n], pin_params(ref)) <= TOL
+    np.testing.assert_array_equal(model.param_values[n:], ref.armature if spec.agent_spec.armature is not None else [])
 
 
 def test_M_C_g_match_pinocchio(case):
@@ -86,9 +89,11 @@ def test_M_C_g_match_pinocchio(case):
 
 
 def test_standard_regressor_matches_pinocchio(case):
-    """Y_std(q, q̇, x = q̈, y = q̇) is computeJointTorqueRegressor (same [m, mc, I] order, joint frames)."""
+    """Y_std(q, q̇, x = q̈, y = q̇) is computeJointTorqueRegressor (same [m, mc, I] order, joint frames);
+    armature columns, which Pinocchio's regressor leaves out, are diag(q̈)."""
     name, spec, model, ref = case
-    d = chain_dynamics(spec.agent_spec.chain, spec.agent_spec.gravity)
+    arm = spec.agent_spec.armature is not None
+    d = chain_dynamics(spec.agent_spec.chain, spec.agent_spec.gravity, arm)
     import casadi as ca
     f = ca.Function("Y", [d.q, d.dq, d.x, d.y], [d.Y_std])
     data = ref.createData()
@@ -96,6 +101,8 @@ def test_standard_regressor_matches_pinocchio(case):
     worst = 0.0
     for q, dq, a, _ in _states(model, rng):
         Yp = pin.computeJointTorqueRegressor(ref, data, pin_q(ref, q), dq, a)
+        if arm:
+            Yp = np.hstack([Yp, np.diag(a)])
         worst = max(worst, rel(np.array(f(q, dq, a, dq)), Yp))
     assert worst <= TOL
 
@@ -118,8 +125,9 @@ def test_number_of_base_parameters_is_the_rank_of_pinocchios_regressor(case):
     name, spec, model, ref = case
     data = ref.createData()
     rng = np.random.default_rng(4)
-    rows = [pin.computeJointTorqueRegressor(ref, data, pin_q(ref, q), dq, a) for q, dq, a, _ in
-            _states(model, rng, 60)]
+    extra = (lambda a: np.diag(a)) if spec.agent_spec.armature is not None else (lambda a: np.zeros((len(a), 0)))
+    rows = [np.hstack([pin.computeJointTorqueRegressor(ref, data, pin_q(ref, q), dq, a), extra(a)])
+            for q, dq, a, _ in _states(model, rng, 60)]
     A = np.vstack(rows)
     norms = np.linalg.norm(A, axis=0)
     A = A[:, norms > 1e-12 * norms.max()]   # columns of rounding noise (structurally zero) are not parameters

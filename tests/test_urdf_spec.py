@@ -134,6 +134,18 @@ def test_sub_chain_between_inner_links(tmp_path):
     assert full.dof == 3
 
 
+def test_armature_adds_to_the_diagonal_of_M():
+    plain = urdf_spec(PLANAR).agent
+    arm = urdf_spec(PLANAR, armature=[0.5, 0.25]).agent
+    assert arm.param_names[-2:] == ("armature1", "armature2") and arm.n_params == plain.n_params + 2
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, dq = rng.uniform(-3, 3, 2), rng.standard_normal(2)
+        np.testing.assert_allclose(arm.M(q) - plain.M(q), np.diag([0.5, 0.25]), atol=1e-13)
+        np.testing.assert_allclose(arm.C(q, dq), plain.C(q, dq), atol=1e-13)
+    assert urdf_spec(PLANAR, armature=0.3).agent_spec.armature.tolist() == [0.3, 0.3]
+
+
 def test_non_identifier_joint_names_give_q1_qp(tmp_path):
     (tmp_path / "r.urdf").write_text(robot('<link name="b"/>', link("a"), link("c"),
                                            joint("joint-1", "b", "a"), joint("joint 2", "a", "c")))
@@ -146,6 +158,8 @@ def test_non_identifier_joint_names_give_q1_qp(tmp_path):
     ({"tip": 3}, "agent.tip", "expected a string"),
     ({"coordinates": ["a", "b"]}, "agent.coordinates", "unknown key"),
     ({"urdf": ""}, "agent.urdf", "path of a URDF file"),
+    ({"armature": -0.1}, "agent.armature", "non-negative"),
+    ({"armature": [0.1]}, "agent.armature", "expected a list of 2 numbers"),
     ({"base": "nowhere"}, "agent.base", "base link 'nowhere' is not defined"),
     ({"tip": "nowhere"}, "agent.tip", "tip link 'nowhere' is not defined"),
 ])
@@ -169,10 +183,11 @@ def test_example_spec_is_complete():
     assert spec.controller.kind == "constant_gain" and spec.trigger.kind == "mixed"
     assert spec.initial.q.shape == spec.initial.dq.shape == (5, 6) and spec.initial.leader.shape == (6,)
     assert spec.agent_spec.gravity == 0.0 and not spec.agent.has_gravity
+    assert spec.agent_spec.armature.tolist() == [0.1] * 6
     np.testing.assert_array_equal(spec.network.L, load_spec(PAPER / "sim2_directed.toml").network.L)
 
 
 def test_example_spec_passes_check(cli):
     res = cli("check", ROOT / "specs" / "examples" / "ur5e_constant_gain.toml", "--starts", "2", "--samples", "300")
     assert res.code == 0, res
-    assert "all checks passed" in res.out and "(34 parameters, derived)" in res.out
+    assert "all checks passed" in res.out and "(38 parameters, derived)" in res.out   # 34 + 4 armatures

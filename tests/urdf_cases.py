@@ -160,7 +160,7 @@ def urdf_spec(path: Path, **agent):
 
 # ---------------------------------------------------------------------------------------------
 # Pinocchio (the reference)
-def pinocchio_model(path: Path, gravity: float, base: str | None = None, locked=()):
+def pinocchio_model(path: Path, gravity: float, base: str | None = None, locked=(), armature=None):
     """Pinocchio model of the URDF with ``locked`` joints fixed at 0 and gravity g0 along -z of the
     frame of link ``base`` (Pinocchio's gravity is expressed in the world = URDF root frame)."""
     import pinocchio as pin
@@ -168,6 +168,8 @@ def pinocchio_model(path: Path, gravity: float, base: str | None = None, locked=
     if locked:
         ids = [model.getJointId(n) for n in locked]
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    if armature is not None:
+        model.armature = np.asarray(armature, float)   # crba adds it to the diagonal of M
     R = np.eye(3)
     if base is not None and model.existFrame(base):
         data = model.createData()

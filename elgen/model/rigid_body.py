@@ -57,7 +57,7 @@ class ChainDynamics:
     dq: ca.SX
     x: ca.SX
     y: ca.SX
-    pi: ca.SX        # standard parameters, 10 per body
+    pi: ca.SX        # standard parameters, 10 per body (then one armature per joint, if any)
     T: ca.SX
     P: ca.SX
     M: ca.SX
@@ -66,10 +66,13 @@ class ChainDynamics:
     Y_std: ca.SX     # ∂(M x + C y + g)/∂π: states only
 
 
-def chain_dynamics(chain: SerialChain, gravity: float) -> ChainDynamics:
+def chain_dynamics(chain: SerialChain, gravity: float, armature: bool = False) -> ChainDynamics:
+    """``armature``: append one parameter per joint, the reflected rotor inertia I_rotor N² (kg m², or
+    kg for a prismatic joint), entering T as ½ a_k q̇_k² (rotor gyroscopic coupling neglected, as in
+    Pinocchio's Model.armature and MuJoCo's joint armature): M gets + diag(a), C is unchanged."""
     n = chain.dof
     q, dq, x, y = (ca.SX.sym(s, n) for s in ("q", "dq", "x", "y"))
-    pi = ca.SX.sym("p", 10 * n)
+    pi = ca.SX.sym("p", 11 * n if armature else 10 * n)
     R_w, p_w = ca.SX.eye(3), ca.SX.zeros(3)      # world (= base) pose of the previous body
     w, v = ca.SX.zeros(3), ca.SX.zeros(3)        # its angular and linear velocity, in its own frame
     T = P = ca.SX(0)
@@ -95,6 +98,8 @@ def chain_dynamics(chain: SerialChain, gravity: float) -> ChainDynamics:
         T += 0.5 * m * ca.dot(v, v) + ca.dot(mc, ca.cross(v, w)) + 0.5 * ca.dot(w, ca.mtimes(I, w))
         if gravity != 0.0:
             P += gravity * (m * p_w[2] + ca.dot(R_w[2, :].T, mc))
+    if armature:
+        T += 0.5 * ca.dot(pi[10 * n:], dq * dq)
     M = ca.hessian(T, dq)[0]                                   # M = ∂²T/∂q̇²
     g = ca.gradient(P, q) if gravity != 0.0 else ca.SX.zeros(n)   # g = ∂P/∂q
     J = ca.jacobian(ca.mtimes(M, dq), q)

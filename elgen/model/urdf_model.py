@@ -1,7 +1,7 @@
 """AgentModel of a URDF serial chain: CasADi dynamics (rigid_body), numeric base parameters (base_params).
 
-Parameters p are the standard inertial parameters π (10 per body, chain.PARAMS order), so M, C, g
-are linear in p; Y = the kept columns of Y_std and Θ = K π with the URDF's numbers as nominal values.
+Parameters p are the standard inertial parameters π (10 per body, chain.PARAMS order; then one
+armature per joint when the spec gives ``armature``), so M, C, g are linear in p; Y = the kept columns of Y_std and Θ = K π with the URDF's numbers as nominal values.
 Gravity is a fixed number of the model: it enters Y, not Θ.
 """
 from __future__ import annotations
@@ -33,8 +33,10 @@ def sample_states(spec: UrdfAgentSpec, n: int, rng: np.random.Generator) -> np.n
 
 
 def build_urdf_agent(spec: UrdfAgentSpec) -> AgentModel:
-    d = chain_dynamics(spec.chain, spec.gravity)
-    p, n_pi = spec.dof, 10 * spec.dof
+    armature = spec.armature is not None
+    d = chain_dynamics(spec.chain, spec.gravity, armature)
+    p = spec.dof
+    n_pi = d.pi.numel()
     if ca.depends_on(d.Y_std, d.pi):
         raise RuntimeError("internal error: the standard regressor depends on the inertial parameters")
     f_std = ca.Function("Y_std", [ca.vertcat(d.q, d.dq, d.x, d.y)], [ca.vec(d.Y_std)])
@@ -42,7 +44,7 @@ def build_urdf_agent(spec: UrdfAgentSpec) -> AgentModel:
     Z = sample_states(spec, n_samples, np.random.default_rng(SEED))
     vals = np.array(f_std.map(n_samples)(Z.T), dtype=float)           # (p * n_pi, N), column-major per sample
     samples = vals.T.reshape(n_samples, n_pi, p).transpose(0, 2, 1)    # (N, p, n_pi)
-    order = [10 * k + j for k in range(p) for j in BODY_ORDER]
+    order = [i for k in range(p) for i in [10 * k + j for j in BODY_ORDER] + ([10 * p + k] if armature else [])]
     base = reduce(samples, order)
     kept = list(base.kept)
     Y = d.Y_std[:, kept] if kept else ca.SX(p, 0)

@@ -34,12 +34,13 @@ class UrdfAgentSpec:
     gravity: float                 # magnitude along -z of the base frame
     coordinates: tuple[str, ...]
     parameter_names: tuple[str, ...]
-    parameter_table: np.ndarray    # (n_followers, 10 * dof)
+    parameter_table: np.ndarray    # (n_followers, 10 * dof [+ dof armatures])
     range_q: np.ndarray
     range_dq: np.ndarray
     range_default: bool = True
     bounds: dict = field(default_factory=dict)
     description: str = ""
+    armature: np.ndarray | None = None   # (dof,) reflected rotor inertias, or None (no such parameters)
 
     @property
     def dof(self) -> int:
@@ -115,7 +116,16 @@ def parse_urdf_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> 
     range_q, range_dq, range_default = parse_range(t, p, lim_q, lim_dq)
     from_limits = range_default and complete
     bounds = parse_bounds(t)
+    armature = None
+    if t.has("armature"):
+        raw = t.raw("armature")
+        armature = (t.vector("armature", p, nonnegative=True) if isinstance(raw, list)
+                    else np.full(p, t.number("armature", nonnegative=True)))
     pnames = tuple(f"{nm}{k + 1}" for k in range(p) for nm in PARAMS)
+    values = chain.params
+    if armature is not None:
+        pnames += tuple(f"armature{k + 1}" for k in range(p))
+        values = np.concatenate([values, armature])
     locked = [j for b in chain.bodies for j in b.locked]
     auto = (f"{chain.robot} from {path.name}: {chain.base} -> {chain.tip}, {p} joints"
             + (f"; locked at 0: {', '.join(locked)}" if locked else "")
@@ -125,6 +135,6 @@ def parse_urdf_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> 
     t.finish()
     return UrdfAgentSpec(name=name, key=t.key, file=s.file_for(t.key), base_dir=base_dir, urdf=path, chain=chain,
                          gravity=float(gravity), coordinates=coords, parameter_names=pnames,
-                         parameter_table=np.tile(chain.params, (n_followers, 1)), range_q=range_q,
+                         parameter_table=np.tile(values, (n_followers, 1)), range_q=range_q,
                          range_dq=range_dq, range_default=range_default and not from_limits, bounds=bounds,
-                         description=description)
+                         description=description, armature=armature)
