@@ -127,7 +127,6 @@ def _extract(robot: Robot, base: str | None, tip: str | None) -> SerialChain:
     if tip is None:
         tip = _default_tip(robot, base)
     path = chain_path(robot, base, tip)
-    on_path = {j.name for j in path}
     moving = [j for j in path if j.type in MOVING]
     for j in path:
         if j.type in ("floating", "planar"):
@@ -150,7 +149,7 @@ def _extract(robot: Robot, base: str | None, tip: str | None) -> SerialChain:
             R_acc, p_acc = R_j, p_j
             continue
         R_acc, p_acc = np.eye(3), np.zeros(3)
-        params, links, locked = _rigid_subtree(robot, j, moving_names, on_path, visited)
+        params, links, locked = _rigid_subtree(robot, j, moving_names, visited)
         bodies.append(Body(joint=j.name, kind="prismatic" if j.type == "prismatic" else "revolute",
                            continuous=j.type == "continuous", link=j.child, R0=R_j, p0=p_j, axis=j.axis,
                            params=params, links=tuple(links), locked=tuple(locked),
@@ -158,7 +157,7 @@ def _extract(robot: Robot, base: str | None, tip: str | None) -> SerialChain:
     return SerialChain(robot=robot.name, base=base, tip=tip, bodies=tuple(bodies))
 
 
-def _rigid_subtree(robot: Robot, joint, moving_names: set, on_path: set, visited: set):
+def _rigid_subtree(robot: Robot, joint, moving_names: set, visited: set):
     """Standard parameters of the links rigidly attached to ``joint``'s child (stopping at the next moving
     joint of the chain)."""
     total = np.zeros(10)
@@ -177,7 +176,7 @@ def _rigid_subtree(robot: Robot, joint, moving_names: set, on_path: set, visited
             if c.type in ("floating", "planar"):
                 raise UrdfError(f"type '{c.type}' below the chain cannot be locked (only revolute, continuous, "
                                 "prismatic and fixed joints are supported)", f"joint '{c.name}'")
-            if c.type in MOVING and c.name not in on_path:
+            if c.type in MOVING:
                 locked.append(c.name)
             Rc, pc = _origin(c)
             stack.append((c.child, R @ Rc, p + R @ pc, c))

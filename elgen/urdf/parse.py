@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from defusedxml import DefusedXmlException
+from defusedxml.ElementTree import parse as safe_parse
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 XACRO_NS = "http://www.ros.org/wiki/xacro"
@@ -197,22 +199,19 @@ def _joint(el: ET.Element, links: dict) -> Joint:
 
 def parse_urdf(path: str | Path) -> Robot:
     """Read a URDF file. Raises UrdfError for a missing file, bad XML or a malformed element."""
-    from defusedxml import DefusedXmlException
-    from defusedxml.ElementTree import parse
-
     path = Path(path)
     try:
-        return _parse(path, parse, DefusedXmlException)
+        return _parse(path)
     except UrdfError as exc:
         exc.path = path
         raise
 
 
-def _parse(path: Path, parse, DefusedXmlException) -> Robot:
+def _parse(path: Path) -> Robot:
     if not path.is_file():
         raise UrdfError("the file does not exist" if not path.exists() else "this is not a file")
     try:
-        root = parse(str(path)).getroot()
+        root = safe_parse(str(path)).getroot()
     except ET.ParseError as exc:
         raise UrdfError(f"not well-formed XML: {exc}") from None
     except DefusedXmlException as exc:
