@@ -3,6 +3,7 @@ initial conditions and simulation settings. ``load_spec`` is the only way in."""
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 from functools import cached_property
 from pathlib import Path
@@ -74,6 +75,8 @@ class Spec:
         differ only in gains or initial conditions share one model."""
         from ..model import build_agent
         key = json.dumps(self.data.get("agent"), sort_keys=True, default=str) + "|" + str(self.agent_dir)
+        if isinstance(self.agent_spec, UrdfAgentSpec):   # the model also depends on the URDF file's content
+            key += "|" + hashlib.sha256(self.agent_spec.urdf.read_bytes()).hexdigest()
         model = _MODEL_CACHE.get(key)
         if model is None:
             model = build_agent(self.agent_spec, self.sources)
