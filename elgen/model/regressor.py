@@ -137,7 +137,6 @@ class DeclaredThetaError(ValueError):
 def declared_regressor(W: sp.Matrix, phi: list, theta: list, params: list,
                        state_syms: list | None = None, states: np.ndarray | None = None) -> sp.Matrix:
     """Y with Y Θ = W φ for a declared Θ = B φ' (φ' ⊇ φ). Raises DeclaredThetaError when impossible."""
-    pset = set(params)
     monos = list(phi)
     index = {m: i for i, m in enumerate(monos)}
     rows = []

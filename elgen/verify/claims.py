@@ -121,7 +121,7 @@ def constant_gain(loop: Loop, gamma: np.ndarray, p_bound=None) -> LyapunovSetup:
 
 def adaptive(loop: Loop) -> LyapunovSetup:
     """Section V, eq. r7 with Θ̃ = Θ − Θ̂ (eq. r11); the identity behind eq. r6, eq. r6 and eq. r8."""
-    d, n, r = loop.data, loop.n, loop.data["r"]
+    d, n = loop.data, loop.n
     s, e, eps, th = loop.parts["s"], loop.parts["e"], loop.parts["eps"], loop.parts["theta_hat"]
     K, Lam, gam = d["K"], d["Lambda"], d["gamma"]
     kappa, rate, t = d["omega_scale"], d["omega_rate"], loop.t

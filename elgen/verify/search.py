@@ -160,7 +160,7 @@ def default_box(setup: LyapunovSetup, spec, t_end: float | None = None, e_max: f
     """The operating range of every agent (q in [agent.range], q̇ in its dq range), μ in [0, μ(0)+20],
     Θ̂ within |Θ|+1 of Θ, errors in [−e_max, e_max] (further limited by the trigger set), t in [0, t_end]."""
     loop = setup.loop
-    n, p = loop.n, loop.p
+    n = loop.n
     m = spec.agent
     q0 = loop.data["q0"]
     ulo = np.tile(m.range_q[:, 0] - q0, n)
