@@ -7,10 +7,11 @@ Public API (see README.md)::
 """
 from ._version import __version__
 from .check import CheckReport, check
+from .design import design
 from .errors import BuildError, ElgenError, RunError, SpecError
 from .model import AgentModel
 from .network import Network
 from .spec import Spec, load_spec, spec_from_dict
 
-__all__ = ["__version__", "load_spec", "spec_from_dict", "Spec", "check", "CheckReport", "AgentModel",
+__all__ = ["__version__", "load_spec", "spec_from_dict", "Spec", "check", "CheckReport", "design", "AgentModel",
            "Network", "SpecError", "ElgenError", "BuildError", "RunError"]

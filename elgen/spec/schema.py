@@ -374,3 +374,58 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
         raise t.error("step", f"step {out.step:g} is longer than t_end {out.t_end:g}")
     t.finish()
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# gain design options (elgen design; docs/gain-design.md)
+GAMMA_METHODS = ("auto", "mmatrix", "lmi")
+RHO3_MODES = ("sharp", "paper")
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """[design]: free choices of the Appendix-B certificate and declared initial-condition bounds."""
+
+    delta: float | None = None            # margin k_M + delta, k_m - delta (default: 0.01 k_m)
+    gamma: str = "auto"                   # Γ: auto | mmatrix | lmi
+    rho3: str = "sharp"                   # lower bound of V in ‖v‖: sharp | paper (with γ factors)
+    split: float = 0.5                    # a* = (1 - split) A1, a1 = split A1 (Corollary 2)
+    theta_x: float = 1.0                  # T-corner x_T = theta_x X1 (x_T = X - vartheta0)
+    theta_y: float = 1.0                  # T-corner y_T = theta_y Y1 (y_T = Y - varphi0)
+    optimize: bool = True                 # optimise the free choices (split, theta_x, theta_y)
+    k_a: float | None = None              # declared ‖u_i(0)‖ <= k_a / sqrt(n)
+    k_b: float | None = None              # declared ‖v_i(0)‖ <= k_b / sqrt(n)
+    u_box: np.ndarray | None = None       # (p, 2) box for q_i(0) - q_0
+    v_box: np.ndarray | None = None       # (p, 2) box for dq_i(0)
+    given: tuple = ()                     # keys present in the spec
+    key: str = "design"
+
+
+def parse_design(t: Table | None, p: int) -> DesignOptions:
+    if t is None:
+        return DesignOptions()
+    d = DesignOptions()
+    kw = {}
+    if t.has("delta"):
+        kw["delta"] = t.number("delta", nonnegative=True)
+    kw["gamma"] = t.string("gamma", d.gamma, choices=GAMMA_METHODS)
+    kw["rho3"] = t.string("rho3", d.rho3, choices=RHO3_MODES)
+    kw["split"] = t.number("split", d.split, lo=0.0, hi=1.0, open_lo=True, open_hi=True)
+    kw["theta_x"] = t.number("theta_x", d.theta_x, positive=True)
+    kw["theta_y"] = t.number("theta_y", d.theta_y, positive=True)
+    kw["optimize"] = t.boolean("optimize", d.optimize)
+    for name in ("k_a", "k_b"):
+        if t.has(name):
+            kw[name] = t.number(name, positive=True)
+    for name, declared in (("u_box", "k_a"), ("v_box", "k_b")):
+        if t.has(name):
+            if declared in kw:
+                raise t.error(name, f"give either '{declared}' or '{name}', not both")
+            box = t.matrix(name, (p, 2))
+            bad = np.nonzero(box[:, 0] > box[:, 1])[0]
+            if len(bad):
+                i = int(bad[0])
+                raise t.error(name, f"row {i}: lower bound {box[i, 0]:g} exceeds the upper bound {box[i, 1]:g}")
+            kw[name] = box
+    t.finish()
+    return DesignOptions(**kw, given=tuple(k for k in t.data))

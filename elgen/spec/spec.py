@@ -12,11 +12,12 @@ import numpy as np
 from ..errors import SpecError
 from ..network import Network
 from .loader import Sources, apply_overrides, normalise_overrides, read_toml, resolve_agent_include
-from .schema import (AgentSpec, ControllerSpec, InitialSpec, SimulationSpec, TriggerSpec, parse_agent,
-                     parse_controller, parse_initial, parse_network, parse_simulation, parse_trigger, spd_blocks)
+from .schema import (AgentSpec, ControllerSpec, DesignOptions, InitialSpec, SimulationSpec, TriggerSpec, parse_agent,
+                     parse_controller, parse_design, parse_initial, parse_network, parse_simulation, parse_trigger,
+                     spd_blocks)
 from .table import Table, check_matrix, check_vector
 
-TOP_LEVEL = ("name", "description", "agent", "network", "controller", "trigger", "initial", "simulation")
+TOP_LEVEL = ("name", "description", "agent", "network", "controller", "trigger", "initial", "simulation", "design")
 
 
 class Spec:
@@ -50,6 +51,7 @@ class Spec:
         it = top.sub("initial")
         self.initial: InitialSpec | None = parse_initial(it, n, p) if it is not None else None
         self.simulation: SimulationSpec = parse_simulation(top.sub("simulation"))
+        self.design_options: DesignOptions = parse_design(top.sub("design"), p)
         top.finish()
 
         if self.controller is not None and self.controller.kind == "variable_gain":
