@@ -73,7 +73,7 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     g, solver, s_mu = min(pool, key=lambda r: r[2].value)
     mm = [r[2].value for r in results if r[0].method == "mmatrix"]
     lm = [r[2].value for r in results if r[0].method == "lmi"]
-    if mm and lm and math.isfinite(min(lm)):
+    if mm and lm and math.isfinite(min(lm)) and math.isfinite(mm[0]):
         notes.append(f"LMI Gamma certifies mu_min = {min(lm):.6g} vs {mm[0]:.6g} with the M-matrix Gamma "
                      f"(ratio {mm[0] / min(lm):.3g})")
 

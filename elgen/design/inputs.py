@@ -76,11 +76,16 @@ def gather_inputs(spec: Spec, bounds: dict | None = None) -> DesignInputs:
     sources = {}
     est = None
     vals = {}
+    declared = spec.agent_spec.bounds
     for name in ("k_m", "k_M", "k_C", "k_g"):
         given = None if bounds is None else bounds.get(name)
         if given is not None:
             vals[name] = float(getattr(given, "value", given))
             sources[name] = "given"
+            continue
+        if name in declared:          # declared values are used as they are (elgen check compares them)
+            vals[name] = float(declared[name])
+            sources[name] = "declared ([agent.bounds])"
             continue
         if est is None:
             from ..model.properties import estimate_bounds

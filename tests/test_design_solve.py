@@ -1,0 +1,121 @@
+"""Certified gains for the paper's Simulation 2: tightness of μ_min and of the β bounds, Γ choices."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import elgen
+from elgen.design import gamma_lmi
+from elgen.design.constant_gain import chain_data, certificate
+from elgen.design.solve import ChainSolver
+
+from conftest import PAPER
+
+
+@pytest.fixture(scope="module")
+def sim2():
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml")
+    return spec, elgen.design(spec)
+
+
+def _solver(res):
+    return ChainSolver(chain_data(res.inputs, res.gamma), res.rho3)
+
+
+def test_simulation2_gains_are_not_certified_and_by_how_much(sim2):
+    spec, res = sim2
+    assert (res.inputs.mu, res.inputs.beta1, res.inputs.beta2) == (4.0, 0.6, 0.6)
+    assert not res.certified
+    assert 20 < res.mu_min < 1000
+    assert res.inputs.mu / res.mu_min < 0.1                  # μ = 4 misses by more than a factor 10
+    failing = [r.label for r in res.rows if not r.holds]
+    assert "eq:cond_mu_Vb" in failing and "subsec:IC_bound" in failing
+    assert res.at_mu == pytest.approx(1.5 * res.mu_min)      # the spec's μ is not certifiable
+    # at 1.5 μ_min the certified β's are below the paper's 0.6 when taken together
+    assert 0 < res.beta_equal_max < 0.6 < res.beta1_max
+
+
+def test_paper_form_of_rho3_with_mmatrix_gamma_needs_mu_in_the_hundreds(sim2):
+    spec, _ = sim2
+    res = elgen.design(spec, gamma="mmatrix", rho3="paper")
+    assert res.gamma.method == "mmatrix"
+    assert 100 < res.mu_min < 1000
+    # there μ*_4 (ρ_3 > 0) binds: μ_min equals it
+    assert res.mu_min == pytest.approx(res.mu_min_certificate.quantities["mu4"], rel=1e-9)
+
+
+def test_mu_min_is_tight(sim2):
+    _, res = sim2
+    s = _solver(res)
+    cert = res.mu_min_certificate
+    assert cert.holds and all(r.holds for r in cert.rows)
+    below = certificate(s, (res.mu_min * (1 - 1e-6), 0.0, 0.0), cert.choices)
+    assert not below.holds
+    # and it stays certified above (checked on a grid up to 100 μ_min, same free choices)
+    for mu in np.geomspace(res.mu_min * (1 + 1e-6), 100 * res.mu_min, 25):
+        assert s.feasible([mu, 0.0, 0.0], cert.choices)
+
+
+@pytest.mark.parametrize("kind,attr", [("beta1", "beta1_max"), ("beta2", "beta2_max"), ("beta_eq", "beta_equal_max")])
+def test_beta_bounds_are_tight(sim2, kind, attr):
+    _, res = sim2
+    s = _solver(res)
+    cert = res.beta_certificates[kind]
+    b = getattr(res, attr)
+    assert cert.holds and cert.gains[0] == pytest.approx(res.at_mu)
+    gains = {"beta1": lambda x: (res.at_mu, x, 0.0), "beta2": lambda x: (res.at_mu, 0.0, x),
+             "beta_eq": lambda x: (res.at_mu, x, x)}[kind]
+    assert cert.gains == pytest.approx(gains(b))
+    assert not certificate(s, gains(b * (1 + 1e-6)), cert.choices).holds
+
+
+def test_optimised_choices_beat_the_papers_choice(sim2):
+    _, res = sim2
+    # the paper's choice (ϑ0 = 𝒳 − 𝒳1, φ0 = 𝒴 − 𝒴1, split ½) certifies nothing here: its a-condition fails
+    assert math.isinf(res.mu_min_default_choices)
+    s = _solver(res)
+    q = s.quantities([10 * res.mu_min, 0.0, 0.0], res.default_choices)
+    assert q["a1"] < q["a_bound"]
+    assert res.optimized and math.isfinite(res.mu_min)
+
+
+def test_lmi_gamma_maximises_lambda_min_over_gamma_max(sim2):
+    spec, res = sim2
+    L22 = spec.network.L22
+    lmi = gamma_lmi(L22)
+    mm = spec.network.gamma_mmatrix()
+    ratio = lambda ch: np.linalg.eigvalsh(ch.Q)[0] / ch.gamma.max()
+    assert ratio(lmi) >= ratio(mm) * (1 - 1e-6)
+    rng = np.random.default_rng(3)
+    for _ in range(200):                        # no random diagonal Γ does better
+        g = rng.uniform(0.01, 1.0, spec.n)
+        Q = np.diag(g) @ L22 + L22.T @ np.diag(g)
+        assert np.linalg.eigvalsh(Q)[0] / g.max() <= ratio(lmi) * (1 + 1e-6)
+    by_method = {c["method"]: c["mu_min"] for c in res.gamma_comparison if c["lmi_floor"] in (None, 0.0)}
+    assert by_method["lmi"] < by_method["mmatrix"]          # the improvement this Γ brings
+    assert res.gamma.method == "lmi" and res.mu_min == pytest.approx(min(c["mu_min"] for c in res.gamma_comparison))
+
+
+def test_as_printed_chain_breaks_for_simulation2(sim2):
+    _, res = sim2
+    ap = res.as_printed
+    assert not ap["rho_order_holds"] and not ap["rho3_gt_rho2_for_some_mu"]
+    assert ap["rho2"] < 0 and math.isnan(ap["Y1"])
+    assert ap["omega_bar0_sum"] == pytest.approx(9.0) and ap["omega_bar0_root"] == pytest.approx(3.0)
+    assert any("sign of ρ_3 − ρ_2" in f for f in ap["failures"])
+
+
+def test_p_bound_matches_the_certificate_coefficients(sim2):
+    _, res = sim2
+    mu = res.mu_min
+    pb = res.p_bound(mu, 0.0, 0.0)
+    q = res.mu_min_certificate.quantities
+    c = pb.coefficients(0.0)
+    for k in ("A1", "A2", "A3", "A4", "A5", "A6"):
+        assert getattr(c, k) == pytest.approx(q[k], rel=1e-12)
+    t = np.array([0.0, 5.0, 50.0])
+    A5 = pb.coefficients(t).A5
+    assert np.all(np.diff(A5) < 0)                           # ω̄(t) decays
+    assert pb.vdot_bound(0.0, 0.0, 1.0) == 0.0
