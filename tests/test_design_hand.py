@@ -92,6 +92,11 @@ def hand(mu, b1, b2):
     h["b1y"] = A5**2 / (4 * a1 * h["y_T"] ** 2) + A6 / h["y_T"]
     h["b_required"] = h["b_star"] + max(h["b1x"], h["b1y"])
     h["b_lemma"] = A3 * h["X"] + A4**2 / (4 * A1)
+    pa, pc, pb = A1, A2 - A3 * h["X"], -A4 / 2                  # 2x2 eigenvalues in closed form
+    h["kappa_p"] = (pa + pc) / 2 - math.sqrt(((pa - pc) / 2) ** 2 + pb**2)
+    va, vc, vb2 = LMAX / 2, 1.0, 1.0 / mu
+    h["c2"] = (va + vc) / 2 + math.sqrt(((va - vc) / 2) ** 2 + vb2**2)
+    h["psi"] = h["kappa_p"] / (2 * mu * h["c2"])
     h["beta1_bound"] = mu * LMIN / (2 * PHI)
     h["beta2_bound"] = (mu * LMIN / 2 - KM / mu) / PHI
     return h

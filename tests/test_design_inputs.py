@@ -60,3 +60,14 @@ def test_time_trigger_has_no_state_terms(tmp_path):
     assert (inp.beta1, inp.beta2) == (0.0, 0.0)
     res = elgen.design(elgen.load_spec(write_spec(tmp_path, text)))
     assert np.isfinite(res.mu_min) and res.mu_min_certificate.quantities["A4"] == 0.0
+
+
+def test_state_trigger_has_no_offset(tmp_path):
+    text = BASE.replace('kind = "mixed"', 'kind = "state"')
+    spec = elgen.load_spec(write_spec(tmp_path, text))
+    inp = gather_inputs(spec)
+    assert inp.omega_bar0 == 0.0 and inp.beta1 == 0.3
+    res = elgen.design(spec)
+    q = res.mu_min_certificate.quantities
+    assert q["A5"] == 0.0 and q["A6"] == 0.0 and np.isfinite(res.mu_min)
+    assert res.mu_min_certificate.holds

@@ -119,3 +119,21 @@ def test_p_bound_matches_the_certificate_coefficients(sim2):
     A5 = pb.coefficients(t).A5
     assert np.all(np.diff(A5) < 0)                           # ω̄(t) decays
     assert pb.vdot_bound(0.0, 0.0, 1.0) == 0.0
+
+
+def test_part3_rate_quantities(sim2):
+    """κ_p (x² + y²) <= p at t -> inf on [0, 𝒳] x [0, inf), and V̄_μ <= c_2 (x² + y²): the repaired Part 3."""
+    _, res = sim2
+    cert = res.beta_certificates["beta_eq"]                  # β's > 0, so A_4 > 0
+    q = cert.quantities
+    assert q["kappa_p"] > 0 and q["psi"] > 0
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, q["X"], 20000)
+    y = 10 ** rng.uniform(-3, 3, 20000)
+    p_inf = q["A1"] * x**2 + q["A2"] * y**2 - q["A3"] * x * y**2 - q["A4"] * x * y
+    assert np.all(p_inf >= q["kappa_p"] * (x**2 + y**2) * (1 - 1e-12))
+    g, inp, mu = res.gamma, res.inputs, cert.gains[0]
+    kMd = inp.k_M + inp.delta
+    vb = 0.5 * g.lambda_max_Q * x**2 + 0.5 * g.gamma_max * kMd * y**2 + g.gamma_max * kMd * x * y / mu
+    assert np.all(vb <= q["c2"] * (x**2 + y**2) * (1 + 1e-12))
+    assert q["psi"] == pytest.approx(q["kappa_p"] / (2 * mu * q["c2"]))

@@ -64,6 +64,9 @@ QUANTITIES = (
     ("b1y", "b_1,y", "Corollary 2: e²/(4 a_1 y_T²) + f/y_T"),
     ("b_required", "b* + max(b_1,x, b_1,y)", "Corollary 2 b-condition: A_2 must exceed this"),
     ("b_lemma", "A_3𝒳 + A_4²/(4A_1)", "Lemma bounded_pd_function at t -> inf (implied)"),
+    ("kappa_p", "κ_p", "Part 3: p(x, y) >= κ_p (x² + y²) on [0, 𝒳] x [0, inf) once ω̄ = 0"),
+    ("c2", "c_2", "Part 3: V <= c_2 (‖u‖² + ‖v‖²)"),
+    ("psi", "ψ", "Part 3: √V decays at least like exp(−ψ t) once ω̄ = 0: κ_p/(2 μ c_2)"),
     ("beta1_bound", "β1 bound", "A_1 > 0: β1 < μ λ_min(Q)/(2 γ̄ ‖L22‖)"),
     ("beta2_bound", "β2 bound", "eq. beta2_req repaired: A_2 > 0"),
 )
@@ -120,6 +123,12 @@ def chain_quantities(d: dict, mu, beta1, beta2, split, theta_x, theta_y, rho3: s
     q["b_lemma"] = lemma_b_bound(A.A1, A.A3, A.A4, q["X"])
     if guard:
         q["b_lemma"] = ca.if_else(A.A1 > 0, q["b_lemma"], np.inf)
+    # Part 3 (repaired): p_∞ >= A1 x² + (A2 − A3 𝒳) y² − A4 x y >= κ_p (x² + y²) for x <= 𝒳
+    pa, pc, pb = A.A1, A.A2 - A.A3 * q["X"], -0.5 * A.A4
+    q["kappa_p"] = 0.5 * (pa + pc) - ca.sqrt(0.25 * (pa - pc) ** 2 + pb**2)
+    va, vc, vb2 = 0.5 * lmax, 0.5 * gu * kMd, 0.5 * gu * kMd / mu              # V̄_μ as a quadratic form
+    q["c2"] = 0.5 * (va + vc) + ca.sqrt(0.25 * (va - vc) ** 2 + vb2**2)
+    q["psi"] = q["kappa_p"] / (2 * mu * q["c2"])
     q["beta1_bound"] = mu * lmin / (2 * gu * ell)                            # A_1 > 0
     q["beta2_bound"] = (mu * lmin / 2 - gu * kMd / mu) / (gu * ell)          # eq. beta2_req, repaired
     q["_b_required_x"], q["_b_required_y"] = cb.b_required_x, cb.b_required_y

@@ -9,12 +9,13 @@ import numpy as np
 from ..spec import Spec
 from .chain import DATA, QUANTITIES
 from .gamma import LMI_MAX_N, GammaData, gamma_candidates
-from .inputs import DesignInputs, gather_inputs
+from .inputs import DesignInputs, gather_inputs, trigger_omega_scale
 from .printed import printed_chain
 from .result import Certificate, ConstantGainDesign, InequalityRow
 from .solve import ChainSolver, Search
 
 AT_MU_FACTOR = 1.5       # β bounds at the spec's μ when certifiable, else at 1.5 μ_min
+MAX_DENSE_N = 3000       # Γ, Q⁻¹ and ‖Γ^½Q⁻¹Γ^½‖ are computed with dense n x n matrices
 
 
 def chain_data(inputs: DesignInputs, g: GammaData) -> dict:
@@ -51,6 +52,9 @@ def _search_to_cert(solver: ChainSolver, s: Search) -> Certificate | None:
 def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool | None = None,
                          rho3: str | None = None, bounds: dict | None = None) -> ConstantGainDesign:
     opt = spec.design_options
+    if spec.n > MAX_DENSE_N:
+        raise spec.sources.error("network", f"the constant-gain design uses dense n x n matrices: at most "
+                                 f"{MAX_DENSE_N} followers (this network has {spec.n})")
     inputs = gather_inputs(spec, bounds)
     method = gamma or opt.gamma
     rho3 = rho3 or opt.rho3
@@ -97,7 +101,7 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
 
     d = chain_data(inputs, g)
     tr = spec.trigger
-    scale = tr.omega_scale if tr.omega_scale is not None else np.zeros(spec.n)
+    scale = trigger_omega_scale(spec)
     rate = tr.omega_rate if tr.omega_rate is not None else np.ones(spec.n)
     printed = printed_chain(d, mu=mu_spec, beta1=b1_spec, beta2=b2_spec, norm_Gamma_L22=g.norm_Gamma_L22,
                             omega_scale_sum=float(np.sum(scale)))

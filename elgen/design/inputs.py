@@ -69,6 +69,14 @@ def initial_bounds(spec: Spec) -> tuple[float, float, dict]:
     return float(k_a), float(k_b), sources
 
 
+def trigger_omega_scale(spec: Spec) -> np.ndarray:
+    """a_i of ω_i(t) = a_i exp(−κ_i t); zero for a trigger without the offset term (kind = state)."""
+    tr = spec.trigger
+    if tr.kind == "state" or tr.omega_scale is None:
+        return np.zeros(spec.n)
+    return np.asarray(tr.omega_scale, float)
+
+
 def gather_inputs(spec: Spec, bounds: dict | None = None) -> DesignInputs:
     """``bounds``: optional name -> value (or BoundEstimate) overriding the estimation of k_m, k_M, k_C, k_g."""
     spec._need_controller("constant_gain")
@@ -106,14 +114,15 @@ def gather_inputs(spec: Spec, bounds: dict | None = None) -> DesignInputs:
             raise spec.sources.error("design.delta", f"expected 0 <= delta < k_m = {vals['k_m']:.6g} "
                                      f"(k_m - delta is the lower bound of M), got {delta:g}")
     tr = spec.trigger
-    scale = tr.omega_scale if tr.omega_scale is not None else np.zeros(spec.n)
+    scale = trigger_omega_scale(spec)
     omega_bar0 = float(np.sqrt(np.sum(scale)))             # eq. e_norm_bound: ω̄ = (Σ ω_i)^½
-    beta1 = float(np.max(tr.beta1)) if tr.beta1 is not None else 0.0
-    beta2 = float(np.max(tr.beta2)) if tr.beta2 is not None else 0.0
+    state_terms = tr.kind in ("mixed", "state")
+    beta1 = float(np.max(tr.beta1)) if state_terms and tr.beta1 is not None else 0.0
+    beta2 = float(np.max(tr.beta2)) if state_terms and tr.beta2 is not None else 0.0
     notes = []
-    if tr.beta1 is not None and np.ptp(tr.beta1) > 0 or tr.beta2 is not None and np.ptp(tr.beta2) > 0:
+    if state_terms and (tr.beta1 is not None and np.ptp(tr.beta1) > 0 or tr.beta2 is not None and np.ptp(tr.beta2) > 0):
         notes.append("per-follower beta1/beta2: the certificate uses the largest value of each")
-    sources["omega_bar0"] = "trigger.omega (sqrt of sum of scales)" if tr.omega_scale is not None else \
+    sources["omega_bar0"] = "trigger.omega (sqrt of sum of scales)" if tr.kind != "state" else \
         "no offset term (trigger.kind = state)"
     return DesignInputs(k_m=vals["k_m"], k_M=vals["k_M"], k_C=vals["k_C"], k_g=vals["k_g"], k_a=k_a, k_b=k_b,
                         omega_bar0=omega_bar0, delta=float(delta), mu=float(spec.controller.mu), beta1=beta1,

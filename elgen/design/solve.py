@@ -14,7 +14,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .chain import CHOICES, DATA, ROWS, Chain
+from .chain import CHOICES, DATA, Chain
 
 MU_SPAN = 1e6                 # μ is searched in (μ_lo, μ_lo·MU_SPAN], μ_lo = max(μ*_4, μ*_5)
 GRID_SPLIT = (0.3, 0.6, 0.85, 0.97, 0.995)
