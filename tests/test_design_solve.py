@@ -35,6 +35,13 @@ def test_simulation2_gains_are_not_certified_and_by_how_much(sim2):
     assert res.at_mu == pytest.approx(1.5 * res.mu_min)      # the spec's μ is not certifiable
     # at 1.5 μ_min the certified β's are below the paper's 0.6 when taken together
     assert 0 < res.beta_equal_max < 0.6 < res.beta1_max
+    # μ*_6: the μ that would certify the paper's β1 = β2 = 0.6 (tight as well)
+    assert res.mu_min < res.mu6_spec_betas < math.inf
+    s = _solver(res)
+    opt = s.mu_min(0.6, 0.6)
+    assert opt.value == pytest.approx(res.mu6_spec_betas, rel=1e-6)
+    assert s.feasible([opt.value, 0.6, 0.6], opt.choices)
+    assert not s.feasible([opt.value * (1 - 1e-6), 0.6, 0.6], opt.choices)
 
 
 def test_paper_form_of_rho3_with_mmatrix_gamma_needs_mu_in_the_hundreds(sim2):

@@ -68,6 +68,10 @@ def _print_constant_gain(spec, res) -> None:
         dm = res.mu_min_default_choices
         print(f"  with split = {_f(ds)}, theta_x = {_f(dx)}, theta_y = {_f(dy)}: mu_min = "
               f"{_f(dm) if math.isfinite(dm) else 'none (not certifiable)'}")
+        b1s, b2s = res.inputs.beta1, res.inputs.beta2
+        m6 = res.mu6_spec_betas
+        print(f"  mu*_6 for the spec's beta1 = {_f(b1s)}, beta2 = {_f(b2s)}: "
+              f"{_f(m6) if math.isfinite(m6) else 'none (not certifiable)'}")
         print(f"  at mu = {_f(res.at_mu)}: beta1_max = {_f(res.beta1_max)} (beta2 = 0), beta2_max = "
               f"{_f(res.beta2_max)} (beta1 = 0), beta_equal_max = {_f(res.beta_equal_max)} (beta1 = beta2)\n")
         q = res.mu_min_certificate.quantities
@@ -91,6 +95,9 @@ def _print_constant_gain(spec, res) -> None:
         fails = ", ".join(r.name for r in res.rows if not r.holds)
         miss = f"mu = {_f(mu)} is {_f(res.mu_min / mu, 3)}x below mu_min = {_f(res.mu_min)}" \
             if math.isfinite(res.mu_min) and mu < res.mu_min else f"mu = {_f(mu)}"
+        m6 = res.mu6_spec_betas
+        if math.isfinite(m6) and mu < m6:
+            miss += f"; its beta's need mu >= mu*_6 = {_f(m6)}"
         print(f"verdict: the spec's gains are NOT certified: {miss}; at mu = {_f(res.at_mu)} the certified "
               f"beta's are beta1 <= {_f(res.beta1_max)}, beta2 <= {_f(res.beta2_max)}, beta1 = beta2 <= "
               f"{_f(res.beta_equal_max)} (spec: {_f(b1)}, {_f(b2)}); failing: {fails}")

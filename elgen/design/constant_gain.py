@@ -85,6 +85,8 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     default_mu = solver.mu_min_fixed(0.0, 0.0, default_choices).value
 
     mu_spec, b1_spec, b2_spec = inputs.mu, inputs.beta1, inputs.beta2
+    s_mu6 = solver.mu_min(b1_spec, b2_spec, choices=s_mu.choices if s_mu.found else default_choices,
+                          optimize=optimize) if (b1_spec or b2_spec) else s_mu      # μ*_6 at the spec's β's
     ch_spec, _ = solver.best_choices([mu_spec, b1_spec, b2_spec], choices=default_choices, optimize=optimize)
     spec_cert = certificate(solver, (mu_spec, b1_spec, b2_spec), ch_spec)
 
@@ -118,7 +120,7 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
                          "only through periodic terms, as for the two-link arm)")
     return ConstantGainDesign(
         spec=spec.name, inputs=inputs, gamma=g, gamma_method=method, gamma_comparison=comparison, rho3=rho3,
-        optimized=optimize, mu_min=float(s_mu.value), mu_min_certificate=mu_cert,
+        optimized=optimize, mu_min=float(s_mu.value), mu_min_certificate=mu_cert, mu6_spec_betas=float(s_mu6.value),
         mu_min_default_choices=float(default_mu), default_choices=default_choices, at_mu=float(at_mu),
         beta1_max=float(betas["beta1"].value), beta2_max=float(betas["beta2"].value),
         beta_equal_max=float(betas["beta_eq"].value),

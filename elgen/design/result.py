@@ -111,6 +111,7 @@ class ConstantGainDesign:
     optimized: bool
     mu_min: float
     mu_min_certificate: Certificate | None
+    mu6_spec_betas: float          # μ*_6: the smallest certified μ at the spec's β1, β2
     mu_min_default_choices: float
     default_choices: tuple
     at_mu: float
@@ -159,6 +160,7 @@ class ConstantGainDesign:
             "certified": {
                 "mu_min": self.mu_min, "at_mu": self.at_mu, "beta1_max": self.beta1_max,
                 "beta2_max": self.beta2_max, "beta_equal_max": self.beta_equal_max,
+                "mu6_spec_betas": self.mu6_spec_betas,
                 "mu_min_default_choices": self.mu_min_default_choices,
                 "default_choices": dict(zip(("split", "theta_x", "theta_y"), self.default_choices)),
                 "at_mu_min": self.mu_min_certificate.to_dict() if self.mu_min_certificate else None,
