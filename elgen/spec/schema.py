@@ -359,6 +359,19 @@ class SimulationSpec:
     step: float = 5e-5
     rtol: float = 1e-8
     atol: float = 1e-10
+    # output and the simulator's guards (elgen simulate; docs/simulation.md)
+    output_step: float | None = None      # trajectory sampling interval; None: automatic
+    max_step: float = 0.0                 # dopri5 largest step; 0: no limit
+    initial_step: float = 0.0             # dopri5 first step; 0: automatic
+    event_tol: float = 1e-12              # dopri5 event location tolerance (s)
+    event_samples: int = 4                # dopri5 trigger samples per step on the dense output
+    divergence_bound: float = 1e6         # any |state| above it: status diverged
+    zeno_window: float = 0.01             # more than zeno_events events of one agent in one window
+    zeno_events: int = 1000               #   of this length (s): status zeno_suspected
+    zeno_min_interval: float = 1e-9       # an inter-event time below it (s): status zeno_suspected
+    max_steps: int | None = None          # None: rk4 the steps to t_end, dopri5 10 000 000
+    max_events: int = 5_000_000           # size of the event log (all agents, t = 0 included)
+    consensus_tol: float = 1e-3           # converged: max ||q_i - q_0|| and max ||dq_i|| below it
 
 
 def parse_simulation(t: Table | None) -> SimulationSpec:
@@ -369,7 +382,19 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
                          method=t.string("method", d.method, choices=METHODS),
                          step=t.number("step", d.step, positive=True),
                          rtol=t.number("rtol", d.rtol, positive=True),
-                         atol=t.number("atol", d.atol, positive=True))
+                         atol=t.number("atol", d.atol, positive=True),
+                         output_step=t.number("output_step", None, positive=True),
+                         max_step=t.number("max_step", d.max_step, nonnegative=True),
+                         initial_step=t.number("initial_step", d.initial_step, nonnegative=True),
+                         event_tol=t.number("event_tol", d.event_tol, positive=True),
+                         event_samples=t.integer("event_samples", d.event_samples, minimum=1),
+                         divergence_bound=t.number("divergence_bound", d.divergence_bound, positive=True),
+                         zeno_window=t.number("zeno_window", d.zeno_window, nonnegative=True),
+                         zeno_events=t.integer("zeno_events", d.zeno_events, minimum=1),
+                         zeno_min_interval=t.number("zeno_min_interval", d.zeno_min_interval, nonnegative=True),
+                         max_steps=t.integer("max_steps", None, minimum=1),
+                         max_events=t.integer("max_events", d.max_events, minimum=1),
+                         consensus_tol=t.number("consensus_tol", d.consensus_tol, positive=True))
     if out.method == "rk4" and out.step > out.t_end:
         raise t.error("step", f"step {out.step:g} is longer than t_end {out.t_end:g}")
     t.finish()

@@ -1,0 +1,214 @@
+"""Build one spec's agent library: generate, hash, compile into ``<root>/<name>-<hash>/``, reuse when cached.
+
+The hash covers everything that changes the compiled code: the generated agent source, the driver
+sources, the layouts, the elgen and CasADi versions, the compiler (command, version, flags) and the
+pinned casadi_int / casadi_real types. Numbers (parameters, gains, network, initial state) are
+runtime inputs and do not enter it, so a sweep over them reuses one build.
+
+Concurrency: builds of the same folder are serialised by a file lock; each build happens in a
+private temporary folder that is installed with ``os.replace`` only when complete, so no process
+ever sees a half-written library. The library's file name carries the hash (``ctypes`` caches
+libraries by path).
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from string import Template
+
+import casadi as ca
+import numpy as np
+from filelock import FileLock
+
+from .._version import __version__
+from ..control import AgentLaw, law_for_spec, runtime_inputs
+from ..errors import BuildError
+from .compiler import Compiler, find_compiler
+from .generate import AGENT_SOURCE, write_sources
+
+ENV_ROOT = "ELGEN_CODEGEN_DIR"
+DEFAULT_ROOT = "codegen_out"
+CSRC_FILES = ("elgen_api.h", "elgen_driver.c")
+ABI_VERSION = 1
+_LOADED: dict[str, ctypes.CDLL] = {}
+
+
+@dataclass
+class Build:
+    """A compiled library for one spec structure."""
+
+    name: str
+    hash: str
+    folder: Path
+    library: Path
+    layout: dict
+    meta: dict = field(repr=False)
+    cached: bool = False
+    build_time_s: float = 0.0
+    law: object = field(default=None, repr=False)    # the AgentLaw it was generated from (this process only)
+
+    def load(self) -> ctypes.CDLL:
+        """The library loaded through ctypes (once per process and path)."""
+        key = str(self.library)
+        lib = _LOADED.get(key)
+        if lib is None:
+            try:
+                lib = ctypes.CDLL(key, mode=getattr(os, "RTLD_LOCAL", 0))
+            except OSError as exc:
+                raise BuildError(f"cannot load {key}: {exc}") from None
+            lib.elgen_abi_version.restype = ctypes.c_int
+            if lib.elgen_abi_version() != ABI_VERSION:
+                raise BuildError(f"{key} has ABI version {lib.elgen_abi_version()}, expected {ABI_VERSION}; "
+                                 "remove the folder to rebuild it")
+            _LOADED[key] = lib
+        return lib
+
+    def function(self, name: str) -> ca.Function:
+        """A generated C function (e.g. ``"rhs"``, ``"M"``) as a CasADi Function calling the compiled code."""
+        return ca.external(f"elgen_{name}", str(self.library))
+
+
+def root_folder(out: str | os.PathLike | None = None) -> Path:
+    """``out``, else $ELGEN_CODEGEN_DIR, else ./codegen_out."""
+    return Path(out or os.environ.get(ENV_ROOT) or DEFAULT_ROOT).expanduser().resolve()
+
+
+def safe_name(name: str) -> str:
+    s = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_")
+    return s or "spec"
+
+
+def _csrc(name: str) -> str:
+    return resources.files("elgen.codegen").joinpath("csrc", name).read_text(encoding="utf-8")
+
+
+def content_hash(agent_c: str, layout: dict, compiler: Compiler) -> str:
+    h = hashlib.sha256()
+    parts = {"agent_c": agent_c, "layout": layout, "elgen": __version__, "casadi": ca.__version__,
+             "compiler": compiler.identity(), "abi": ABI_VERSION,
+             "csrc": {f: _csrc(f) for f in (*CSRC_FILES, "elgen.h.in")}}
+    h.update(json.dumps(parts, sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+def _c_array(name: str, ctype: str, values) -> str:
+    vals = np.asarray(values).ravel()
+    if ctype == "double":
+        body = ", ".join(repr(float(v)) for v in vals)
+    else:
+        body = ", ".join(str(int(v)) for v in vals)
+    return f"static const {ctype} {name}[{max(len(vals), 1)}] = {{{body or '0'}}};\n"
+
+
+def example_data(spec, law: AgentLaw, steps: int = 10) -> str:
+    ri = runtime_inputs(spec, law)
+    indptr, indices, weights = spec.network.csr()
+    h = spec.simulation.step
+    return ("/* Numbers of the spec '%s' this folder was built from (runtime inputs of the library). */\n"
+            % spec.name + f"#define EX_N {spec.n}\n#define EX_STEPS {steps}\n#define EX_H {h!r}\n"
+            + _c_array("ex_indptr", "elgen_int", indptr) + _c_array("ex_indices", "elgen_int", indices)
+            + _c_array("ex_weights", "double", weights) + _c_array("ex_q0", "double", ri.q0)
+            + _c_array("ex_x0", "double", ri.x0) + _c_array("ex_par", "double", ri.par)
+            + _c_array("ex_gains", "double", ri.gains))
+
+
+def _header(spec, law: AgentLaw, digest: str) -> str:
+    agent = spec.agent
+    fmt = lambda names: ", ".join(f"{i}:{nm}" for i, nm in enumerate(names)) or "(none)"
+    return Template(_csrc("elgen.h.in")).substitute(
+        name=spec.name, hash=digest, elgen_version=__version__, casadi_version=ca.__version__,
+        controller=law.controller, controller_description=law.description, trigger=law.trigger_kind,
+        agent=agent.name, dof=agent.dof, coordinates=", ".join(agent.coordinates),
+        state=fmt(law.state_names), memory=fmt(law.memory_names), params=fmt(agent.param_names),
+        gains=fmt(law.gain_names), errors=fmt(law.error_names), lyapunov=fmt(law.lyap_names),
+        lyapunov_params=fmt(law.lyap_param_names), nx=law.nx, nm=law.nm, npar=law.npar, nk=law.nk, nw=law.nw)
+
+
+def _complete(folder: Path, digest: str) -> dict | None:
+    try:
+        meta = json.loads((folder / "build.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if meta.get("hash") != digest or not (folder / meta.get("library", "-")).is_file():
+        return None
+    return meta
+
+
+def codegen(spec, out: str | os.PathLike | None = None) -> Build:
+    """Generate and compile ``spec``'s agent library (or reuse the cached one). Raises BuildError."""
+    t0 = time.perf_counter()
+    law = law_for_spec(spec)
+    agent = spec.agent
+    compiler = find_compiler()
+    root = root_folder(out)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BuildError(f"cannot create the output folder {root}: {exc}") from None
+    layout = {**law.layout(), "parameters": list(agent.param_names), "coordinates": list(agent.coordinates),
+              "theta": list(agent.theta_names)}
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=root))
+    except OSError as exc:
+        raise BuildError(f"cannot write to the output folder {root}: {exc}") from None
+    try:
+        write_sources(law, agent, str(tmp))
+        agent_c = (tmp / f"{AGENT_SOURCE}.c").read_text()
+        digest = content_hash(agent_c, layout, compiler)
+        sname = safe_name(spec.name)
+        folder = root / f"{sname}-{digest}"
+        meta = _complete(folder, digest)
+        if meta is None:
+            with FileLock(str(root / f".{sname}-{digest}.lock"), timeout=900):
+                meta = _complete(folder, digest)
+                if meta is None:
+                    meta = _compile(spec, law, layout, compiler, tmp, digest, sname)
+                    if folder.exists():
+                        shutil.rmtree(folder, ignore_errors=True)
+                    os.replace(tmp, folder)
+                    tmp = None
+                    dt = time.perf_counter() - t0
+                    return Build(name=spec.name, hash=digest, folder=folder, library=folder / meta["library"],
+                                 layout=meta["layout"], meta=meta, cached=False, build_time_s=dt, law=law)
+        return Build(name=spec.name, hash=digest, folder=folder, library=folder / meta["library"],
+                     layout=meta["layout"], meta=meta, cached=True, build_time_s=time.perf_counter() - t0,
+                     law=law)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _compile(spec, law: AgentLaw, layout: dict, compiler: Compiler, tmp: Path, digest: str, sname: str) -> dict:
+    for f in CSRC_FILES:
+        (tmp / f).write_text(_csrc(f))
+    (tmp / "elgen.h").write_text(_header(spec, law, digest))
+    (tmp / "elgen_lib.c").write_text(
+        "/* One translation unit: the generated agent functions and the driver, so the compiler can inline. */\n"
+        f'#include "{AGENT_SOURCE}.c"\n#include "elgen_driver.c"\n')
+    lib = f"libelgen_{sname}_{digest}.so"
+    (tmp / "example_data.h").write_text(example_data(spec, law))
+    (tmp / "example_main.c").write_text(_csrc("example_main.c"))
+    (tmp / "Makefile").write_text(Template(_csrc("Makefile.in")).substitute(
+        cc=" ".join(compiler.command), lib=lib, cflags=" ".join(compiler.cflags),
+        ldflags=" ".join(compiler.ldflags)))
+    t0 = time.perf_counter()
+    log = compiler.compile_shared(["elgen_lib.c"], lib, cwd=str(tmp))
+    compile_s = time.perf_counter() - t0
+    (tmp / "build.log").write_text(log)
+    meta = {"name": spec.name, "hash": digest, "library": lib, "layout": layout, "elgen_version": __version__,
+            "casadi_version": ca.__version__, "compiler": compiler.identity(), "abi": ABI_VERSION,
+            "compile_time_s": compile_s, "built_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "built_from": str(spec.path) if spec.path else spec.name}
+    tmp_meta = tmp / "build.json.tmp"
+    tmp_meta.write_text(json.dumps(meta, indent=2))
+    os.replace(tmp_meta, tmp / "build.json")
+    return meta

@@ -1,0 +1,70 @@
+"""The C compiler: which one, its version and flags (all part of the build hash), and running it."""
+from __future__ import annotations
+
+import os
+import shlex
+import shutil
+import subprocess
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ..errors import BuildError
+
+# -O3: the generated expressions and the driver are inlined into one translation unit.
+# -ffp-contract=off: no fused multiply-add, so results do not depend on the target's FMA support.
+# -fno-math-errno: sqrt/exp without errno bookkeeping (IEEE results are unchanged).
+# -fno-semantic-interposition: exported functions of the same translation unit may be inlined.
+CFLAGS = ("-O3", "-fPIC", "-fno-semantic-interposition", "-std=gnu99", "-ffp-contract=off", "-fno-math-errno")
+LDFLAGS = ("-shared", "-Wl,-Bsymbolic", "-lm")
+CASADI_TYPES = {"casadi_int": "long long int", "casadi_real": "double"}
+
+
+@dataclass(frozen=True)
+class Compiler:
+    command: tuple[str, ...]     # e.g. ("gcc",) or from $CC
+    version: str                 # first line of `cc --version`
+    cflags: tuple[str, ...] = CFLAGS
+    ldflags: tuple[str, ...] = LDFLAGS
+
+    def identity(self) -> dict:
+        """What of the compiler goes into the build hash."""
+        return {"command": list(self.command), "version": self.version, "cflags": list(self.cflags),
+                "ldflags": list(self.ldflags), "types": CASADI_TYPES}
+
+    def compile_shared(self, sources: list[str], output: str, cwd: str) -> str:
+        """Compile ``sources`` into the shared library ``output``; returns the compiler's output."""
+        cmd = [*self.command, *self.cflags, "-o", output, *sources, *self.ldflags]
+        try:
+            proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
+        except FileNotFoundError:
+            raise BuildError(f"C compiler {self.command[0]!r} not found; install gcc or set CC") from None
+        except subprocess.TimeoutExpired:
+            raise BuildError(f"the C compiler timed out after 600 s: {shlex.join(cmd)}") from None
+        log = (proc.stdout or "") + (proc.stderr or "")
+        if proc.returncode != 0:
+            raise BuildError(f"the C compiler failed (exit {proc.returncode}) in {cwd}:\n$ {shlex.join(cmd)}\n"
+                             f"{log.strip()}")
+        return log
+
+
+@lru_cache(maxsize=None)
+def _probe(command: tuple[str, ...]) -> str:
+    exe = shutil.which(command[0])
+    if exe is None:
+        raise BuildError(f"C compiler {command[0]!r} not found on PATH; install gcc or set the CC "
+                         "environment variable to a C compiler")
+    try:
+        proc = subprocess.run([*command, "--version"], capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise BuildError(f"cannot run the C compiler {command[0]!r}: {exc}") from None
+    if proc.returncode != 0:
+        raise BuildError(f"`{shlex.join([*command, '--version'])}` failed (exit {proc.returncode}):\n"
+                         f"{(proc.stdout + proc.stderr).strip()}")
+    lines = (proc.stdout or proc.stderr).strip().splitlines()
+    return lines[0] if lines else "unknown"
+
+
+def find_compiler() -> Compiler:
+    """$CC if set (may include arguments), else gcc."""
+    command = tuple(shlex.split(os.environ.get("CC", "") or "gcc"))
+    return Compiler(command=command, version=_probe(command))

@@ -1,0 +1,50 @@
+"""C generation for one agent: the AgentLaw's functions and the model functions, by CasADi's CodeGenerator."""
+from __future__ import annotations
+
+import casadi as ca
+
+from ..control import AgentLaw
+from .compiler import CASADI_TYPES
+
+AGENT_SOURCE = "elgen_agent"       # elgen_agent.c / elgen_agent.h
+
+
+def model_functions(agent) -> list[ca.Function]:
+    """The agent model as C-callable functions (eq. el_dynamics_1, property P6)."""
+    q, dq, x, y, par = agent.q_sx, agent.dq_sx, agent.x_sx, agent.y_sx, agent.p_sx
+    tau = ca.SX.sym("tau", agent.dof)
+    qddot = ca.solve(agent.M_sx, tau - ca.mtimes(agent.C_sx, dq) - agent.g_sx)   # eq. el_dynamics_1
+    return [
+        ca.Function("elgen_M", [q, par], [agent.M_sx], ["q", "par"], ["M"]),
+        ca.Function("elgen_C", [q, dq, par], [agent.C_sx], ["q", "dq", "par"], ["C"]),
+        ca.Function("elgen_g", [q, par], [agent.g_sx], ["q", "par"], ["g"]),
+        ca.Function("elgen_Y", [q, dq, x, y], [agent.Y_sx], ["q", "dq", "x", "y"], ["Y"]),
+        ca.Function("elgen_theta", [par], [agent.theta_sx], ["par"], ["theta"]),
+        ca.Function("elgen_qddot", [q, dq, tau, par], [qddot], ["q", "dq", "tau", "par"], ["qddot"]),
+    ]
+
+
+def all_functions(law: AgentLaw, agent) -> list[ca.Function]:
+    return law.functions() + model_functions(agent)
+
+
+def code_generator() -> ca.CodeGenerator:
+    return ca.CodeGenerator(AGENT_SOURCE + ".c", {
+        "casadi_int": CASADI_TYPES["casadi_int"], "casadi_real": CASADI_TYPES["casadi_real"],
+        "with_header": True, "prefix": "elgen_cg_", "with_export": True})
+
+
+def generate_source(law: AgentLaw, agent) -> str:
+    """The C text of the agent functions (deterministic: it is hashed)."""
+    cg = code_generator()
+    for f in all_functions(law, agent):
+        cg.add(f)
+    return cg.dump()
+
+
+def write_sources(law: AgentLaw, agent, folder: str) -> None:
+    """Write elgen_agent.c and elgen_agent.h into ``folder``."""
+    cg = code_generator()
+    for f in all_functions(law, agent):
+        cg.add(f)
+    cg.generate(folder.rstrip("/") + "/")

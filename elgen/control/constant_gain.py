@@ -1,0 +1,62 @@
+"""Section IV: the constant-gain, model-independent controller (directed graph).
+
+z_i = Σ_j a_ij ((q_i − q_j) + μ (q̇_i − q̇_j)), τ_i = −z_i(t_k^i) (eq. agent_control_law_direct;
+the paper's later "τ_i = z_i + e_i" has the sign slipped: τ_i = −(z_i + e_i)),
+e_i = z_i(t_k^i) − z_i(t) (eq. measurement error).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from . import trigger as triggers
+from .law import AgentLaw, Symbols, coordinate_state_names
+
+GAINS = ("mu", "beta1", "beta2", "a", "kappa")   # ω_i(t) = a_i e^{−κ_i t}: a = omega.scale, κ = omega.rate
+
+
+def build(agent, trigger: str) -> AgentLaw:
+    p = agent.dof
+    S = Symbols(agent, nc=0, nm=p, nk=len(GAINS), nw=1)
+    mu, beta1, beta2, a, kappa = (S.k[i] for i in range(len(GAINS)))
+    z = S.sq + mu * S.sv                            # z_i (Section IV-A)
+    e = S.m - z                                     # eq. measurement error
+    xdot = ca.vertcat(S.dq, S.qddot(S.tau))
+    f = triggers.constant_gain(trigger, e, S.sq, S.sv, S.t, mu, beta1, beta2, a, kappa)
+
+    u = S.q - S.q0
+    M = S.M()
+    gam = S.w[0]                                    # γ_i, the i-th diagonal entry of Γ (Lemma lem5)
+    # eq. lyapunov_candidate: V = ½uᵀQu + ½vᵀΓ_p M v + μ⁻¹uᵀΓ_p M v, with ½uᵀQu = Σ_i γ_i u_iᵀ s_q,i
+    Vu = gam * ca.dot(u, S.sq)
+    Vv = 0.5 * gam * ca.dot(S.dq, ca.mtimes(M, S.dq))
+    Vuv = gam / mu * ca.dot(u, ca.mtimes(M, S.dq))
+
+    return AgentLaw(
+        controller="constant_gain", trigger_kind=trigger, p=p, npar=agent.n_params,
+        state_names=tuple(coordinate_state_names(agent)),
+        memory_names=tuple(f"z_{c}" for c in agent.coordinates),
+        gain_names=GAINS, error_names=tuple(f"e_{c}" for c in agent.coordinates),
+        lyap_names=("V_u", "V_v", "V_uv"), lyap_param_names=("gamma_i",),
+        rhs=S.function("elgen_rhs", ["x", "sq", "sv", "tau", "par", "k"], {"xdot": xdot}),
+        hold=S.function("elgen_hold", ["x", "sq", "sv", "par", "k"], {"tau": -z, "m": z}),  # eq. agent_control_law_direct
+        trigger=S.function("elgen_trigger", ["x", "sq", "sv", "m", "t", "par", "k"], {"f": f}),
+        errors=S.function("elgen_errors", ["x", "sq", "sv", "m", "par", "k"], {"err": e}),
+        lyapunov=S.function("elgen_lyapunov", ["x", "sq", "sv", "q0", "par", "k", "w"],
+                            {"terms": ca.vertcat(Vu, Vv, Vuv)}),
+        description="constant gain (Section IV)")
+
+
+def gains(spec) -> np.ndarray:
+    """(n, 5) rows [μ, β1_i, β2_i, a_i, κ_i]; terms the trigger kind does not use are 0."""
+    n, c, t = spec.n, spec.controller, spec.trigger
+    out = np.zeros((n, len(GAINS)))
+    out[:, 0] = c.mu
+    for col, v in ((1, t.beta1), (2, t.beta2), (3, t.omega_scale), (4, t.omega_rate)):
+        if v is not None:
+            out[:, col] = v
+    return out
+
+
+def initial_controller_state(spec) -> np.ndarray:
+    return np.zeros((spec.n, 0))

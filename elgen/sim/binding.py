@@ -1,0 +1,159 @@
+"""ctypes binding to the compiled driver: one ``elgen_simulate`` call per simulation, NumPy buffers.
+
+The call runs in a worker thread (ctypes releases the GIL), so the caller can print progress from
+``progress_t`` and stop the run (``stop`` flag) without any Python in the integration loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..errors import RunError
+
+c_int = ctypes.c_longlong
+c_dbl = ctypes.c_double
+P_int = ctypes.POINTER(c_int)
+P_dbl = ctypes.POINTER(c_dbl)
+
+STATUS = {0: "ok", 1: "diverged", 2: "zeno_suspected", 3: "step_limit", 4: "event_limit", 5: "interrupted",
+          6: "bad_input", 7: "out_of_memory"}
+METHODS = {"rk4": 0, "dopri5": 1}
+
+
+class Problem(ctypes.Structure):
+    _fields_ = [("n", c_int), ("p", c_int), ("nx", c_int), ("nm", c_int), ("npar", c_int), ("nk", c_int),
+                ("indptr", P_int), ("indices", P_int), ("weights", P_dbl),
+                ("q0", P_dbl), ("x0", P_dbl), ("par", P_dbl), ("gains", P_dbl),
+                ("method", c_int), ("t_end", c_dbl), ("h", c_dbl), ("rtol", c_dbl), ("atol", c_dbl),
+                ("h_max", c_dbl), ("h_init", c_dbl), ("event_tol", c_dbl), ("event_samples", c_int),
+                ("out_dt", c_dbl), ("cap_out", c_int),
+                ("divergence_bound", c_dbl), ("zeno_window", c_dbl), ("zeno_events", c_int),
+                ("zeno_min_interval", c_dbl), ("max_steps", c_int), ("max_events", c_int)]
+
+
+class Result(ctypes.Structure):
+    _fields_ = [("t", P_dbl), ("x", P_dbl), ("tau", P_dbl), ("mem", P_dbl), ("n_out", c_int),
+                ("ev_agent", P_int), ("ev_time", P_dbl), ("ev_step", P_int), ("n_events", c_int),
+                ("x_final", P_dbl), ("tau_final", P_dbl), ("mem_final", P_dbl),
+                ("steps", c_int), ("rejected", c_int), ("t_final", c_dbl), ("status", c_int),
+                ("status_agent", c_int), ("status_time", c_dbl), ("progress_t", c_dbl), ("stop", c_int),
+                ("message", ctypes.c_char * 256)]
+
+
+@dataclass
+class Settings:
+    """Numbers of the run (from SimulationSpec, with method / t_end resolved)."""
+
+    method: str
+    t_end: float
+    h: float
+    rtol: float
+    atol: float
+    out_dt: float
+    max_step: float = 0.0
+    initial_step: float = 0.0
+    event_tol: float = 1e-12
+    event_samples: int = 4
+    divergence_bound: float = 1e6
+    zeno_window: float = 0.01
+    zeno_events: int = 1000
+    zeno_min_interval: float = 1e-9
+    max_steps: int = 10_000_000
+    max_events: int = 5_000_000
+
+
+@dataclass
+class RawRun:
+    t: np.ndarray          # (N,)
+    x: np.ndarray          # (N, n, nx)
+    tau: np.ndarray        # (N, n, p)
+    mem: np.ndarray        # (N, n, nm)
+    ev_agent: np.ndarray   # (E,) 0-based
+    ev_time: np.ndarray
+    ev_step: np.ndarray
+    x_final: np.ndarray
+    tau_final: np.ndarray
+    mem_final: np.ndarray
+    steps: int
+    rejected: int
+    t_final: float
+    status: str
+    status_agent: int      # 0-based or -1
+    status_time: float
+    message: str
+    wall_time_s: float
+
+
+def _ptr(a: np.ndarray, kind):
+    return a.ctypes.data_as(kind)
+
+
+def output_capacity(t_end: float, out_dt: float) -> int:
+    return int(math.floor(t_end / out_dt + 1e-9)) + 3
+
+
+def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
+        progress: Callable[[float, float], None] | None = None) -> RawRun:
+    """Run one simulation in the compiled library ``lib``."""
+    n, p, nx, nm = x0.shape[0], sizes["p"], sizes["nx"], sizes["nm"]
+    indptr = np.ascontiguousarray(csr[0], dtype=np.int64)
+    indices = np.ascontiguousarray(csr[1], dtype=np.int64)
+    weights = np.ascontiguousarray(csr[2], dtype=float)
+    q0 = np.ascontiguousarray(q0, float)
+    x0 = np.ascontiguousarray(x0, float)
+    par = np.ascontiguousarray(par, float)
+    gains = np.ascontiguousarray(gains, float)
+    cap = output_capacity(s.t_end, s.out_dt)
+    t_buf = np.empty(cap)
+    x_buf = np.empty((cap, n, nx))
+    tau_buf = np.empty((cap, n, p))
+    mem_buf = np.empty((cap, n, max(nm, 1)))
+    ev_agent = np.empty(s.max_events, dtype=np.int64)
+    ev_time = np.empty(s.max_events)
+    ev_step = np.empty(s.max_events, dtype=np.int64)
+    x_final, tau_final, mem_final = np.empty((n, nx)), np.empty((n, p)), np.empty((n, max(nm, 1)))
+
+    pb = Problem(n=n, p=p, nx=nx, nm=nm, npar=par.shape[1], nk=gains.shape[1],
+                 indptr=_ptr(indptr, P_int), indices=_ptr(indices, P_int), weights=_ptr(weights, P_dbl),
+                 q0=_ptr(q0, P_dbl), x0=_ptr(x0, P_dbl), par=_ptr(par, P_dbl), gains=_ptr(gains, P_dbl),
+                 method=METHODS[s.method], t_end=s.t_end, h=s.h, rtol=s.rtol, atol=s.atol, h_max=s.max_step,
+                 h_init=s.initial_step, event_tol=s.event_tol, event_samples=s.event_samples, out_dt=s.out_dt,
+                 cap_out=cap, divergence_bound=s.divergence_bound, zeno_window=s.zeno_window,
+                 zeno_events=s.zeno_events, zeno_min_interval=s.zeno_min_interval, max_steps=s.max_steps,
+                 max_events=s.max_events)
+    res = Result(t=_ptr(t_buf, P_dbl), x=_ptr(x_buf, P_dbl), tau=_ptr(tau_buf, P_dbl), mem=_ptr(mem_buf, P_dbl),
+                 ev_agent=_ptr(ev_agent, P_int), ev_time=_ptr(ev_time, P_dbl), ev_step=_ptr(ev_step, P_int),
+                 x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl))
+    fn = lib.elgen_simulate
+    fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result)]
+    fn.restype = ctypes.c_int
+
+    t0 = time.perf_counter()
+    thread = threading.Thread(target=fn, args=(ctypes.byref(pb), ctypes.byref(res)), daemon=True)
+    thread.start()
+    try:
+        while thread.is_alive():
+            thread.join(0.2)
+            if progress is not None and thread.is_alive():
+                progress(float(res.progress_t), time.perf_counter() - t0)
+    except KeyboardInterrupt:
+        res.stop = 1          # the driver stops at its next step and keeps what it has
+        thread.join()
+    wall = time.perf_counter() - t0
+    status = STATUS.get(int(res.status), f"status_{int(res.status)}")
+    message = res.message.decode(errors="replace")
+    if status in ("bad_input", "out_of_memory"):
+        raise RunError(f"the simulator refused the run: {message}")
+    N, E = int(res.n_out), int(res.n_events)
+    return RawRun(t=t_buf[:N].copy(), x=x_buf[:N].copy(), tau=tau_buf[:N].copy(), mem=mem_buf[:N, :, :nm].copy(),
+                  ev_agent=ev_agent[:E].copy(), ev_time=ev_time[:E].copy(), ev_step=ev_step[:E].copy(),
+                  x_final=x_final, tau_final=tau_final, mem_final=mem_final[:, :nm].copy(), steps=int(res.steps),
+                  rejected=int(res.rejected), t_final=float(res.t_final), status=status,
+                  status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
+                  wall_time_s=wall)

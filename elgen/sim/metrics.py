@@ -1,0 +1,52 @@
+"""Event and convergence metrics of a run (DESIGN.md §2 summary.json; paper Definitions def:min_IE_time,
+def:inf_time_delta)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def split_events(ev_agent: np.ndarray, ev_time: np.ndarray, n: int) -> list[np.ndarray]:
+    """Per-agent event times (t = 0 included, as t_0^i), in time order. ``ev_agent`` is 0-based."""
+    order = np.lexsort((ev_time, ev_agent))
+    a, t = ev_agent[order], ev_time[order]
+    bounds = np.searchsorted(a, np.arange(n + 1))
+    return [t[bounds[i]:bounds[i + 1]] for i in range(n)]
+
+
+def inter_event(times: np.ndarray, steps: np.ndarray | None = None, rel_tol: float = 1e-9):
+    """(Δ_i, t_Δi) of one agent: the minimum inter-event time (Definition def:min_IE_time) and the first
+    event time t_k opening an interval of that length (Definition def:inf_time_delta, as DESIGN.md §2
+    reads it). With rk4 step indices the comparison is exact in steps. (None, None) with < 2 events."""
+    if len(times) < 2:
+        return None, None
+    d = np.diff(times)
+    if steps is not None:
+        ds = np.diff(steps)
+        k = int(np.argmin(ds))
+        first = int(np.nonzero(ds == ds[k])[0][0])
+        return float(d[first]), float(times[first])
+    dmin = float(d.min())
+    first = int(np.nonzero(d <= dmin * (1 + rel_tol) + 1e-15)[0][0])
+    return dmin, float(times[first])
+
+
+def final_errors(x_final: np.ndarray, q0: np.ndarray, p: int) -> tuple[float, float]:
+    """max_i ‖q_i − q_0‖ and max_i ‖q̇_i‖ at the final time."""
+    pos = np.linalg.norm(x_final[:, :p] - q0[None, :], axis=1)
+    vel = np.linalg.norm(x_final[:, p:2 * p], axis=1)
+    return float(pos.max()), float(vel.max())
+
+
+def event_summary(ev_agent, ev_time, ev_step, n: int, exact_steps: bool) -> dict:
+    order = np.lexsort((ev_time, ev_agent))
+    a, t, s = ev_agent[order], ev_time[order], ev_step[order]
+    bounds = np.searchsorted(a, np.arange(n + 1))
+    per_agent, dmin, tdel = [], [], []
+    for i in range(n):
+        ti = t[bounds[i]:bounds[i + 1]]
+        si = s[bounds[i]:bounds[i + 1]] if exact_steps else None
+        per_agent.append(int(np.count_nonzero(ti > 0)))
+        d, td = inter_event(ti, si)
+        dmin.append(d)
+        tdel.append(td)
+    return {"per_agent": per_agent, "total": int(sum(per_agent)), "min_inter_event_time": dmin, "t_delta": tdel}

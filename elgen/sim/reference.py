@@ -1,0 +1,178 @@
+"""A plain NumPy implementation of the paper's algorithms with the rk4 event semantics (DESIGN.md §1).
+
+It is written from the paper's formulas directly (not from elgen.control) and vectorised over the
+agents, with the agent model as NumPy functions. It serves two purposes: an independent reference
+for the compiled simulator in the tests, and the "plain NumPy" baseline of ``make bench``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+
+@dataclass
+class NumpyModel:
+    """Agent model evaluated for all agents at once: q, dq (n, p), par (n, npar)."""
+
+    M: Callable        # (q, par) -> (n, p, p)
+    C: Callable        # (q, dq, par) -> (n, p, p)
+    g: Callable        # (q, par) -> (n, p)
+    Y: Callable        # (q, dq, x, y) -> (n, p, r)
+    theta: Callable    # (par) -> (n, r)
+
+    @classmethod
+    def from_agent(cls, agent) -> "NumpyModel":
+        """Lambdify the agent's SymPy model (plain NumPy code, no CasADi)."""
+        import sympy as sp
+        sm = agent.symbolic
+        if sm is None:
+            raise ValueError("the agent has no SymPy model to lambdify")
+        p, r = agent.dof, agent.n_theta
+        q, dq, x, y, par = list(sm.q), list(sm.dq), list(sm.x), list(sm.y), list(sm.params)
+
+        def vec(expr, args, shape):
+            mat = sp.Matrix(expr).reshape(*shape) if shape[0] * shape[1] else None
+            f = sp.lambdify(args, mat.tolist() if mat is not None else [], "numpy")
+
+            def call(*arrays):
+                cols = [a[:, k] for a in arrays for k in range(a.shape[1])]
+                n = arrays[0].shape[0]
+                out = f(*cols)
+                res = np.empty((n, *shape))
+                for i in range(shape[0]):
+                    for j in range(shape[1]):
+                        res[:, i, j] = np.broadcast_to(np.asarray(out[i][j], dtype=float), (n,))
+                return res
+            return call
+
+        M = vec(sm.M, q + par, (p, p))
+        C = vec(sm.C, q + dq + par, (p, p))
+        g = vec(sm.g, q + par, (p, 1))
+        Y = vec(sm.Y, q + dq + x + y, (p, r))
+        th = vec(sm.theta, par, (r, 1))
+        return cls(M=lambda q_, pr: M(q_, pr), C=lambda q_, dq_, pr: C(q_, dq_, pr),
+                   g=lambda q_, pr: g(q_, pr)[:, :, 0], Y=lambda q_, dq_, x_, y_: Y(q_, dq_, x_, y_),
+                   theta=lambda pr: th(pr)[:, :, 0])
+
+
+@dataclass
+class ReferenceRun:
+    x: np.ndarray                    # final states (n, nx): q, dq, controller states
+    event_steps: list[np.ndarray]    # per agent: step indices k (event at t = k h), 0 included
+    tau: np.ndarray                  # final held inputs (n, p)
+    steps: int
+
+
+def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, record: Callable | None = None
+                 ) -> ReferenceRun:
+    """rk4 with inputs held over each step, neighbour sums recomputed at every stage, triggers checked at
+    every step's end (event when f_i ≥ 0), t = 0 an event of every agent."""
+    model = model or NumpyModel.from_agent(spec.agent)
+    n, p = spec.n, spec.dof
+    A = np.asarray(spec.network.adjacency, float)[1:, :]       # (n, n+1): a_ij, column 0 = leader
+    deg = A.sum(axis=1)
+    q0 = np.asarray(spec.initial.leader, float)
+    par = np.asarray(spec.agent.param_table, float)
+    ctl, trg = spec.controller, spec.trigger
+    kind, tk = ctl.kind, trg.kind
+
+    def sums(q, dq):
+        Q = np.vstack([q0, q])
+        V = np.vstack([np.zeros(p), dq])
+        return deg[:, None] * q - A @ Q, deg[:, None] * dq - A @ V
+
+    def qddot(q, dq, tau):
+        rhs = tau - np.einsum("nij,nj->ni", model.C(q, dq, par), dq) - model.g(q, par)
+        return np.linalg.solve(model.M(q, par), rhs[:, :, None])[:, :, 0]
+
+    if kind == "adaptive":
+        alpha, K, Lam = ctl.alpha, np.asarray(ctl.K, float), np.asarray(spec.Lambda, float)
+        lam = np.linalg.eigvalsh(K)
+        lmin, lmax = lam[:, 0], lam[:, -1]
+
+        def s_and_Y(q, dq, c):
+            sq, sv = sums(q, dq)
+            s = dq + alpha * sq                                         # eq. r3
+            Y = model.Y(q, dq, -alpha * sv, -alpha * sq)                # eq. r12
+            return s, Y, np.einsum("nij,nj->ni", Y, c)
+
+    def deriv(X, tau):
+        q, dq, c = X[:, :p], X[:, p:2 * p], X[:, 2 * p:]
+        dd = qddot(q, dq, tau)
+        if kind == "variable_gain":
+            dc = ctl.alpha * np.sum(dq ** 2, axis=1, keepdims=True)    # eq. control_gain
+        elif kind == "constant_gain":
+            dc = np.zeros((n, 0))
+        else:
+            s, Y, _ = s_and_Y(q, dq, c)
+            dc = -np.einsum("nij,nj->ni", Lam, np.einsum("nji,nj->ni", Y, s))   # eq. r17
+        return np.hstack([dq, dd, dc])
+
+    def sample(X):
+        """(tau, memory) an event would hold at state X."""
+        q, dq, c = X[:, :p], X[:, p:2 * p], X[:, 2 * p:]
+        sq, sv = sums(q, dq)
+        if kind == "variable_gain":
+            z = sq + c[:, :1] * dq
+            return -z, z
+        if kind == "constant_gain":
+            z = sq + ctl.mu * sv
+            return -z, z
+        s, Y, Yth = s_and_Y(q, dq, c)
+        return -np.einsum("nij,nj->ni", K, s) + Yth, np.hstack([s, Yth])     # eq. r9
+
+    def f_trigger(X, mem, t):
+        q, dq, c = X[:, :p], X[:, p:2 * p], X[:, 2 * p:]
+        sq, sv = sums(q, dq)
+        nrm = lambda v: np.linalg.norm(v, axis=1)
+        if kind == "variable_gain":
+            e = mem - (sq + c[:, :1] * dq)
+            if tk == "mixed":
+                return nrm(e) ** 2 - trg.beta * nrm(dq) ** 2 - trg.omega_scale * np.exp(-trg.omega_rate * t)
+            if tk == "state":
+                return nrm(e) - trg.beta * nrm(dq)
+            return nrm(e) - trg.omega_scale * np.exp(-trg.omega_rate * t)
+        if kind == "constant_gain":
+            e = mem - (sq + ctl.mu * sv)
+            st = (trg.beta1 ** 2 / ctl.mu ** 2 * nrm(sq) ** 2 + trg.beta2 ** 2 * nrm(sv) ** 2) if tk != "time" else 0
+            om = trg.omega_scale * np.exp(-trg.omega_rate * t) if tk != "state" else 0
+            return nrm(e) ** 2 - st - om
+        s, Y, Yth = s_and_Y(q, dq, c)
+        err = nrm(mem[:, p:] - Yth) + lmax * nrm(mem[:, :p] - s)
+        st = trg.gamma / 2 * lmin * nrm(s) if tk != "time" else 0
+        om = trg.omega_scale * np.sqrt(lmin) * np.exp(-trg.omega_rate * t) if tk != "state" else 0
+        return err - st - om
+
+    ini = spec.initial
+    if kind == "variable_gain":
+        c0 = np.asarray(ctl.mu0, float).reshape(n, 1)
+    elif kind == "constant_gain":
+        c0 = np.zeros((n, 0))
+    else:
+        c0 = np.asarray(spec.theta_hat0, float)
+    X = np.hstack([ini.q, ini.dq, c0]).astype(float)
+    tau, mem = sample(X)
+    events = [[0] for _ in range(n)]
+    nsteps = int(np.ceil(t_end / h - 1e-9))
+    t = 0.0
+    for k in range(nsteps):
+        t_next = t_end if k + 1 == nsteps else (k + 1) * h
+        hk = t_next - t
+        k1 = deriv(X, tau)
+        k2 = deriv(X + 0.5 * hk * k1, tau)
+        k3 = deriv(X + 0.5 * hk * k2, tau)
+        k4 = deriv(X + hk * k3, tau)
+        X = X + hk / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t = t_next
+        f = f_trigger(X, mem, t)
+        fire = f >= 0
+        if fire.any():
+            tau_new, mem_new = sample(X)
+            tau[fire], mem[fire] = tau_new[fire], mem_new[fire]
+            for i in np.nonzero(fire)[0]:
+                events[i].append(k + 1)
+        if record is not None:
+            record(k + 1, t, X, tau, mem)
+    return ReferenceRun(x=X, event_steps=[np.array(e) for e in events], tau=tau, steps=nsteps)

@@ -1,0 +1,244 @@
+"""SimResult: the trajectories, event log and summary of one simulation; saving and loading a run folder.
+
+Run folder (written atomically: a temporary folder renamed into place)::
+
+    summary.json      the summary (DESIGN.md §2 schema, plus a few extra keys)
+    trajectory.npz    sampled trajectories and everything needed to recompute from them (keys below)
+    events.csv        agent,time,step — every event in time order, t = 0 included (agent 1-based)
+    spec.json         the merged spec data (agent inlined, overrides applied): SimResult.spec() rebuilds it
+    *.png             coordinates, velocities, mu (variable gain), theta_hat (adaptive), events, overview
+
+trajectory.npz keys: t (N,), x (N,n,nx), q (N,n,p), dq (N,n,p), controller_state (N,n,nc), tau (N,n,p)
+held input, memory (N,n,nm) event memory (both in force at t, after events at t), mu (N,n) or
+theta_hat (N,n,r) when the controller has them, q0 (p,), par (n,npar), gains (n,nk), indptr /
+indices / weights (CSR adjacency over n+1 vertices), events_agent (E,) 1-based, events_time (E,),
+events_step (E,) in time order, event_offsets (n+1,) and event_times (E,) grouped by agent
+(agent i's times are event_times[event_offsets[i-1]:event_offsets[i]]), x_final, tau_final,
+memory_final, and the layout names (state_names, memory_names, gain_names, ...).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SpecError
+
+_LAYOUT_KEYS = ("state", "memory", "gains", "errors", "lyapunov", "lyapunov_params", "parameters", "coordinates",
+                "theta")
+
+
+@dataclass
+class SimResult:
+    layout: dict                 # sizes and names (controller, trigger, p, nx, nm, state, memory, gains, ...)
+    t: np.ndarray                # (N,)
+    x: np.ndarray                # (N, n, nx) agent states
+    tau: np.ndarray              # (N, n, p) held inputs
+    memory: np.ndarray           # (N, n, nm) event memory
+    events_agent: np.ndarray     # (E,) 0-based follower index, time order, t = 0 events included
+    events_time: np.ndarray      # (E,)
+    events_step: np.ndarray      # (E,) rk4: step index (t = k h); dopri5: accepted steps so far
+    q0: np.ndarray               # (p,)
+    par: np.ndarray              # (n, npar)
+    gains: np.ndarray            # (n, nk)
+    csr: tuple                   # (indptr, indices, weights)
+    x_final: np.ndarray
+    tau_final: np.ndarray
+    memory_final: np.ndarray
+    summary: dict
+    spec_data: dict | None = field(default=None, repr=False)
+    agent_dir: str | None = None
+    folder: Path | None = None
+
+    # -- shapes and views ---------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.x.shape[1]
+
+    @property
+    def dof(self) -> int:
+        return int(self.layout["p"])
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[:, :, :self.dof]
+
+    @property
+    def dq(self) -> np.ndarray:
+        return self.x[:, :, self.dof:2 * self.dof]
+
+    @property
+    def controller_state(self) -> np.ndarray:
+        return self.x[:, :, 2 * self.dof:]
+
+    @property
+    def mu(self) -> np.ndarray | None:
+        """μ_i(t), (N, n): variable-gain controller only."""
+        return self.x[:, :, 2 * self.dof] if self.layout["controller"] == "variable_gain" else None
+
+    @property
+    def theta_hat(self) -> np.ndarray | None:
+        """Θ̂_i(t), (N, n, r): adaptive controller only."""
+        return self.x[:, :, 2 * self.dof:] if self.layout["controller"] == "adaptive" else None
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.summary["converged"])
+
+    @property
+    def events(self) -> list[np.ndarray]:
+        """Per-agent event times, t = 0 (t_0^i) included; ``events[i-1]`` is follower i's."""
+        from .metrics import split_events
+        return split_events(self.events_agent, self.events_time, self.n)
+
+    def event_steps(self) -> list[np.ndarray]:
+        order = np.lexsort((self.events_time, self.events_agent))
+        a, s = self.events_agent[order], self.events_step[order]
+        b = np.searchsorted(a, np.arange(self.n + 1))
+        return [s[b[i]:b[i + 1]] for i in range(self.n)]
+
+    # -- recomputation on the samples -----------------------------------------------------------
+    def neighbour_sums(self) -> tuple[np.ndarray, np.ndarray]:
+        """s_q,i(t) and s_v,i(t) at the samples, each (N, n, p)."""
+        import scipy.sparse as sp
+        indptr, indices, weights = self.csr
+        A = sp.csr_matrix((weights, indices, indptr), shape=(self.n + 1, self.n + 1))[1:]
+        deg = np.asarray(A.sum(axis=1)).ravel()
+        N, p, n = len(self.t), self.dof, self.n
+        Qa = np.concatenate([np.broadcast_to(self.q0, (N, 1, p)), self.q], axis=1)      # leader first
+        Va = np.concatenate([np.zeros((N, 1, p)), self.dq], axis=1)
+        mul = lambda B: (A @ B.transpose(1, 0, 2).reshape(n + 1, N * p)).reshape(n, N, p).transpose(1, 0, 2)
+        sq = deg[None, :, None] * self.q - mul(Qa)       # Σ_j a_ij (q_i − q_j)
+        sv = deg[None, :, None] * self.dq - mul(Va)      # Σ_j a_ij (q̇_i − q̇_j), q̇_0 = 0
+        return sq, sv
+
+    def law(self):
+        """The symbolic AgentLaw of this run (rebuilt from the saved spec)."""
+        from ..control import law_for_spec
+        return law_for_spec(self.spec())
+
+    def _eval(self, fname: str, extra: np.ndarray | None = None) -> np.ndarray:
+        law = self.law()
+        f = getattr(law, fname)
+        sq, sv = self.neighbour_sums()
+        N, n = len(self.t), self.n
+        F = f.map(N * n)
+        flat = lambda a: a.reshape(N * n, -1).T
+        par = np.broadcast_to(self.par, (N, n, self.par.shape[1]))
+        k = np.broadcast_to(self.gains, (N, n, self.gains.shape[1]))
+        if fname == "errors":
+            out = F(flat(self.x), flat(sq), flat(sv), flat(self.memory), flat(par), flat(k))
+        else:
+            q0 = np.broadcast_to(self.q0, (N, n, self.dof))
+            w = np.broadcast_to(np.zeros((n, law.nw)) if extra is None else np.asarray(extra, float).reshape(n, law.nw),
+                                (N, n, law.nw))
+            out = F(flat(self.x), flat(sq), flat(sv), flat(q0), flat(par), flat(k), flat(w))
+        return np.array(out).T.reshape(N, n, -1)
+
+    def errors(self) -> np.ndarray:
+        """The trigger's measurement errors at the samples, (N, n, len(layout['errors'])): e_i (and ε_i)."""
+        return self._eval("errors")
+
+    def lyapunov_terms(self, w=None) -> np.ndarray:
+        """Per-agent Lyapunov pieces at the samples, (N, n, len(layout['lyapunov'])); the network V is their
+        sum over agents and pieces. ``w`` (n, nw): variable_gain μ̄ (scalar or per agent), constant_gain γ_i
+        (the diagonal of Γ); adaptive needs none."""
+        law = self.law()
+        if law.nw and w is None:
+            raise ValueError(f"lyapunov_terms needs w = {list(law.lyap_param_names)} for {law.controller}")
+        if law.nw:
+            w = np.broadcast_to(np.asarray(w, float).reshape(-1, law.nw), (self.n, law.nw))
+        return self._eval("lyapunov", w)
+
+    # -- spec ------------------------------------------------------------------------------------
+    def spec(self):
+        """The spec of this run (from the saved merged data)."""
+        if self.spec_data is None:
+            raise SpecError("this result has no saved spec data")
+        from ..spec import spec_from_dict
+        return spec_from_dict(self.spec_data, name=self.summary.get("spec", "spec"),
+                              base_dir=self.agent_dir or ".")
+
+    # -- saving ----------------------------------------------------------------------------------
+    def arrays(self) -> dict:
+        from .metrics import split_events
+        per = split_events(self.events_agent, self.events_time, self.n)
+        offsets = np.concatenate([[0], np.cumsum([len(e) for e in per])]).astype(np.int64)
+        out = {"t": self.t, "x": self.x, "q": self.q, "dq": self.dq, "controller_state": self.controller_state,
+               "tau": self.tau, "memory": self.memory, "q0": self.q0, "par": self.par, "gains": self.gains,
+               "indptr": self.csr[0], "indices": self.csr[1], "weights": self.csr[2],
+               "events_agent": self.events_agent + 1, "events_time": self.events_time,
+               "events_step": self.events_step, "event_offsets": offsets,
+               "event_times": np.concatenate(per) if per else np.zeros(0),
+               "x_final": self.x_final, "tau_final": self.tau_final, "memory_final": self.memory_final}
+        if self.mu is not None:
+            out["mu"] = self.mu
+        if self.theta_hat is not None:
+            out["theta_hat"] = self.theta_hat
+        for k in _LAYOUT_KEYS:
+            if k in self.layout:
+                out[f"{k}_names"] = np.array(self.layout[k], dtype=str)
+        return out
+
+    def save(self, folder: str | os.PathLike, plots: bool = True) -> Path:
+        """Write the run folder atomically (a temporary folder renamed into place). Returns the folder."""
+        from ..cli.common import jsonable
+        folder = Path(folder).resolve()
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.tmp-", dir=folder.parent))
+        try:
+            (tmp / "summary.json").write_text(json.dumps(jsonable(self.summary), indent=2) + "\n")
+            np.savez_compressed(tmp / "trajectory.npz", **self.arrays())
+            with open(tmp / "events.csv", "w") as fh:
+                fh.write("agent,time,step\n")
+                for a, t, s in zip(self.events_agent, self.events_time, self.events_step):
+                    fh.write(f"{int(a) + 1},{float(t)!r},{int(s)}\n")
+            meta = {"layout": self.layout, "spec_data": self.spec_data, "agent_dir": self.agent_dir}
+            (tmp / "spec.json").write_text(json.dumps(jsonable(meta), indent=1) + "\n")
+            if plots:
+                from .plots import save_plots
+                save_plots(self, tmp)
+            old = None
+            if folder.exists():
+                old = folder.parent / f".{folder.name}.old-{os.getpid()}-{id(self)}"
+                os.replace(folder, old)
+            os.replace(tmp, folder)
+            tmp = None
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        finally:
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
+        self.folder = folder
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | os.PathLike) -> "SimResult":
+        folder = Path(folder)
+        for name in ("summary.json", "trajectory.npz", "spec.json"):
+            if not (folder / name).is_file():
+                raise SpecError(f"'{folder}' is not an elgen run folder: {name} is missing")
+        summary = json.loads((folder / "summary.json").read_text())
+        meta = json.loads((folder / "spec.json").read_text())
+        with np.load(folder / "trajectory.npz") as z:
+            d = {k: z[k] for k in z.files}
+        return cls(layout=meta["layout"], t=d["t"], x=d["x"], tau=d["tau"], memory=d["memory"],
+                   events_agent=d["events_agent"].astype(np.int64) - 1, events_time=d["events_time"],
+                   events_step=d["events_step"].astype(np.int64), q0=d["q0"], par=d["par"], gains=d["gains"],
+                   csr=(d["indptr"], d["indices"], d["weights"]), x_final=d["x_final"], tau_final=d["tau_final"],
+                   memory_final=d["memory_final"], summary=summary, spec_data=meta.get("spec_data"),
+                   agent_dir=meta.get("agent_dir"), folder=folder.resolve())
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"<SimResult {s.get('spec')}: {s.get('controller')}/{s.get('trigger')} {s.get('method')}, "
+                f"{self.n} agents, t_final {s.get('t_final')}, {s['events']['total']} events, status {s['status']}>")

@@ -1,0 +1,121 @@
+"""``elgen.simulate``: build (or reuse) the spec's library and run the compiled event-triggered simulator."""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .._version import __version__
+from ..control import runtime_inputs
+from ..errors import SpecError
+from .binding import Settings, run
+from .metrics import event_summary, final_errors
+from .result import SimResult
+
+DEFAULT_OUTPUT_STEP = 0.01        # s
+MAX_OUTPUT_VALUES = 20_000_000    # doubles kept in the sampled trajectory (x, tau, memory), ~160 MB
+DOPRI5_MAX_STEPS = 10_000_000
+PROGRESS_AFTER_S = 3.0
+
+
+def settings_for(spec, law, method: str | None = None, t_end: float | None = None) -> Settings:
+    sim = spec.simulation
+    method = method or sim.method
+    if method not in ("rk4", "dopri5"):
+        raise SpecError(f"unknown method {method!r}: expected rk4 or dopri5", key="simulation.method")
+    t_end = float(t_end) if t_end is not None else sim.t_end
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise SpecError(f"t_end must be a positive number, got {t_end}", key="simulation.t_end")
+    h = sim.step
+    if method == "rk4" and h > t_end:
+        raise SpecError(f"the rk4 step {h:g} is longer than t_end {t_end:g}", key="simulation.step")
+    width = law.nx + law.p + law.nm
+    dt = sim.output_step if sim.output_step is not None else DEFAULT_OUTPUT_STEP
+    if sim.output_step is None:
+        dt = max(dt, t_end * spec.n * width / MAX_OUTPUT_VALUES)
+    dt = min(dt, t_end)
+    if method == "rk4":
+        dt = max(1, round(dt / h)) * h
+    nsteps = int(math.ceil(t_end / h - 1e-9))
+    max_steps = sim.max_steps if sim.max_steps is not None else (nsteps + 10 if method == "rk4" else DOPRI5_MAX_STEPS)
+    return Settings(method=method, t_end=t_end, h=h, rtol=sim.rtol, atol=sim.atol, out_dt=dt,
+                    max_step=sim.max_step, initial_step=sim.initial_step, event_tol=sim.event_tol,
+                    event_samples=sim.event_samples, divergence_bound=sim.divergence_bound,
+                    zeno_window=sim.zeno_window, zeno_events=sim.zeno_events,
+                    zeno_min_interval=sim.zeno_min_interval, max_steps=max_steps,
+                    max_events=max(sim.max_events, spec.n + 1))
+
+
+def stderr_progress(t_end: float) -> Callable[[float, float], None]:
+    """A progress line on stderr once a run has taken PROGRESS_AFTER_S seconds."""
+    state = {"last": 0.0}
+    tty = sys.stderr.isatty()
+
+    def show(t: float, wall: float) -> None:
+        if wall < PROGRESS_AFTER_S or wall - state["last"] < (0.5 if tty else 5.0):
+            return
+        state["last"] = wall
+        frac = min(1.0, t / t_end) if t_end > 0 else 0.0
+        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
+        line = f"simulating: t = {t:.4g} / {t_end:g} s ({100 * frac:.0f}%), {wall:.0f} s elapsed, ~{eta:.0f} s left"
+        sys.stderr.write(("\r" + line + "   ") if tty else line + "\n")
+        sys.stderr.flush()
+
+    show.tty = tty  # type: ignore[attr-defined]
+    return show
+
+
+def simulate(spec, method: str | None = None, t_end: float | None = None, *, out: str | os.PathLike | None = None,
+             overrides=None, progress: bool | Callable[[float, float], None] | None = None, build=None) -> SimResult:
+    """Simulate ``spec`` (a Spec or a path) with the compiled driver. ``out`` is the codegen root folder
+    (default $ELGEN_CODEGEN_DIR or ./codegen_out). The result's ``status`` says how the run ended; the run
+    itself is not saved (``SimResult.save``)."""
+    from ..codegen import codegen
+    from ..spec import Spec, load_spec
+    if not isinstance(spec, Spec):
+        spec = load_spec(Path(spec), overrides)
+    elif overrides:
+        spec = spec.with_overrides(overrides)
+    spec.require("controller", "trigger", "initial")
+    b = build if build is not None else codegen(spec, out=out)
+    from ..control import law_for_spec
+    law = b.law if b.law is not None else law_for_spec(spec)
+    s = settings_for(spec, law, method, t_end)
+    ri = runtime_inputs(spec, law)
+    lib = b.load()
+    show = stderr_progress(s.t_end) if progress is True else (progress or None)
+    raw = run(lib, law.sizes(), spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show)
+    if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= PROGRESS_AFTER_S:
+        sys.stderr.write("\n")
+    p = law.p
+    ev = event_summary(raw.ev_agent, raw.ev_time, raw.ev_step, spec.n, exact_steps=(s.method == "rk4"))
+    pos, vel = final_errors(raw.x_final, ri.q0, p)
+    tol = spec.simulation.consensus_tol
+    summary = {
+        "spec": spec.name, "controller": law.controller, "trigger": law.trigger_kind, "method": s.method,
+        "step": s.h if s.method == "rk4" else None, "t_end": s.t_end, "n_agents": spec.n, "dof": p,
+        "events": ev,
+        "final": {"max_position_error": pos, "max_velocity": vel},
+        "status": raw.status, "converged": bool(raw.status == "ok" and pos < tol and vel < tol),
+        "steps": raw.steps, "wall_time_s": raw.wall_time_s, "build_time_s": b.build_time_s,
+        "elgen_version": __version__,
+        # extras
+        "message": raw.message, "t_final": raw.t_final,
+        "status_agent": raw.status_agent + 1 if raw.status_agent >= 0 else None,
+        "status_time": raw.status_time if raw.status != "ok" else None,
+        "rejected_steps": raw.rejected, "output_step": s.out_dt, "consensus_tol": tol,
+        "rtol": s.rtol if s.method == "dopri5" else None, "atol": s.atol if s.method == "dopri5" else None,
+        "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    layout = dict(b.layout)
+    return SimResult(layout=layout, t=raw.t, x=raw.x, tau=raw.tau, memory=raw.mem, events_agent=raw.ev_agent,
+                     events_time=raw.ev_time, events_step=raw.ev_step, q0=ri.q0, par=ri.par, gains=ri.gains,
+                     csr=spec.network.csr(), x_final=raw.x_final, tau_final=raw.tau_final,
+                     memory_final=raw.mem_final, summary=summary, spec_data=spec.data,
+                     agent_dir=str(spec.agent_dir))
