@@ -42,3 +42,21 @@ def write_spec(tmp_path: Path, text: str, name: str = "spec.toml") -> Path:
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+@pytest.fixture(scope="session", autouse=True)
+def codegen_dir(tmp_path_factory):
+    """One build folder for the whole session (shared by the xdist workers): generated libraries are
+    reused across tests, and never written into the repository."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    root = base / "elgen_codegen"
+    root.mkdir(parents=True, exist_ok=True)
+    old = os.environ.get("ELGEN_CODEGEN_DIR")
+    os.environ["ELGEN_CODEGEN_DIR"] = str(root)
+    yield root
+    if old is None:
+        os.environ.pop("ELGEN_CODEGEN_DIR", None)
+    else:
+        os.environ["ELGEN_CODEGEN_DIR"] = old

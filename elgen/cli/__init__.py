@@ -13,7 +13,7 @@ import traceback
 from .._version import __version__
 from ..errors import ElgenError
 
-COMMANDS = ["check"]
+COMMANDS = ["check", "codegen", "simulate"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -13,10 +13,11 @@ def split_events(ev_agent: np.ndarray, ev_time: np.ndarray, n: int) -> list[np.n
     return [t[bounds[i]:bounds[i + 1]] for i in range(n)]
 
 
-def inter_event(times: np.ndarray, steps: np.ndarray | None = None, rel_tol: float = 1e-9):
+def inter_event(times: np.ndarray, steps: np.ndarray | None = None, h: float | None = None, rel_tol: float = 1e-9):
     """(Δ_i, t_Δi) of one agent: the minimum inter-event time (Definition def:min_IE_time) and the first
     event time t_k opening an interval of that length (Definition def:inf_time_delta, as DESIGN.md §2
-    reads it). With rk4 step indices the comparison is exact in steps. (None, None) with < 2 events."""
+    reads it). With rk4 step indices (and the step h) the comparison is exact in steps and Δ_i is a
+    multiple of h. (None, None) with < 2 events."""
     if len(times) < 2:
         return None, None
     d = np.diff(times)
@@ -24,7 +25,7 @@ def inter_event(times: np.ndarray, steps: np.ndarray | None = None, rel_tol: flo
         ds = np.diff(steps)
         k = int(np.argmin(ds))
         first = int(np.nonzero(ds == ds[k])[0][0])
-        return float(d[first]), float(times[first])
+        return float(ds[k] * h) if h is not None else float(d[first]), float(times[first])
     dmin = float(d.min())
     first = int(np.nonzero(d <= dmin * (1 + rel_tol) + 1e-15)[0][0])
     return dmin, float(times[first])
@@ -37,16 +38,17 @@ def final_errors(x_final: np.ndarray, q0: np.ndarray, p: int) -> tuple[float, fl
     return float(pos.max()), float(vel.max())
 
 
-def event_summary(ev_agent, ev_time, ev_step, n: int, exact_steps: bool) -> dict:
+def event_summary(ev_agent, ev_time, ev_step, n: int, h: float | None = None) -> dict:
+    """Events per agent (t > 0), total, Δ_i and t_Δi. ``h``: the rk4 step (events on its grid), else None."""
     order = np.lexsort((ev_time, ev_agent))
     a, t, s = ev_agent[order], ev_time[order], ev_step[order]
     bounds = np.searchsorted(a, np.arange(n + 1))
     per_agent, dmin, tdel = [], [], []
     for i in range(n):
         ti = t[bounds[i]:bounds[i + 1]]
-        si = s[bounds[i]:bounds[i + 1]] if exact_steps else None
+        si = s[bounds[i]:bounds[i + 1]] if h is not None else None
         per_agent.append(int(np.count_nonzero(ti > 0)))
-        d, td = inter_event(ti, si)
+        d, td = inter_event(ti, si, h)
         dmin.append(d)
         tdel.append(td)
     return {"per_agent": per_agent, "total": int(sum(per_agent)), "min_inter_event_time": dmin, "t_delta": tdel}

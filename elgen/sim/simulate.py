@@ -93,7 +93,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *, out
     if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= PROGRESS_AFTER_S:
         sys.stderr.write("\n")
     p = law.p
-    ev = event_summary(raw.ev_agent, raw.ev_time, raw.ev_step, spec.n, exact_steps=(s.method == "rk4"))
+    ev = event_summary(raw.ev_agent, raw.ev_time, raw.ev_step, spec.n, h=s.h if s.method == "rk4" else None)
     pos, vel = final_errors(raw.x_final, ri.q0, p)
     tol = spec.simulation.consensus_tol
     summary = {

@@ -74,7 +74,8 @@ typedef struct {
   /* guards */
   double divergence_bound;   /* any |x| above it: diverged                                  */
   double zeno_window;        /* more than zeno_events events of one agent inside one        */
-  elgen_int zeno_events;     /*   window [k w, (k+1) w): zeno_suspected                     */
+  elgen_int zeno_events;     /*   window [k w, (k+1) w), or (rk4) an event at each of       */
+                             /*   zeno_events consecutive steps: zeno_suspected             */
   double zeno_min_interval;  /* an inter-event time below it: zeno_suspected                */
   elgen_int max_steps;       /* integration steps (accepted + rejected)                     */
   elgen_int max_events;      /* capacity of the event log (events at t = 0 included)        */

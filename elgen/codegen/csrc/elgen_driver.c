@@ -46,6 +46,7 @@ typedef struct {
   double *sq, *sv;                  /* (n, P) neighbour sums */
   double *last_event;               /* (n) */
   elgen_int *bucket, *bucket_count; /* (n) zeno window counting */
+  elgen_int *last_step, *run_len;   /* (n) rk4: events at consecutive steps */
   elgen_int *first_bracket;         /* (n) dopri5 */
   double *lo_theta, *lo_f, *hi_theta, *hi_f; /* (n) dopri5 brackets */
   char *fire;                       /* (n) */
@@ -165,6 +166,15 @@ static void log_event(ws_t* ws, elgen_int i, double t, elgen_int step) {
                (long long)(i + 1), dt, pb->zeno_min_interval, t);
       set_status(ws, ELGEN_ZENO, i, t, msg);
     }
+    if (pb->method == ELGEN_RK4) {   /* dense triggering: an event at every one of zeno_events steps */
+      ws->run_len[i] = (step == ws->last_step[i] + 1) ? ws->run_len[i] + 1 : 0;
+      if (ws->run_len[i] >= pb->zeno_events) {
+        char msg[220];
+        snprintf(msg, sizeof msg, "agent %lld: an event at each of the last %lld steps (dense triggering) at t = %.9g",
+                 (long long)(i + 1), (long long)ws->run_len[i] + 1, t);
+        set_status(ws, ELGEN_ZENO, i, t, msg);
+      }
+    }
     if (pb->zeno_window > 0.0) {
       elgen_int b = (elgen_int)floor(t / pb->zeno_window);
       if (b != ws->bucket[i]) { ws->bucket[i] = b; ws->bucket_count[i] = 0; }
@@ -177,6 +187,7 @@ static void log_event(ws_t* ws, elgen_int i, double t, elgen_int step) {
     }
   }
   ws->last_event[i] = t;
+  ws->last_step[i] = step;
 }
 
 static void record(ws_t* ws, double t, const double* X) {
@@ -594,6 +605,8 @@ int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
   ws.last_event = (double*)calloc((size_t)n, sizeof(double));
   ws.bucket = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws.bucket_count = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
+  ws.last_step = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
+  ws.run_len = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws.first_bracket = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws.lo_theta = (double*)calloc((size_t)n, sizeof(double));
   ws.lo_f = (double*)calloc((size_t)n, sizeof(double));
@@ -601,7 +614,7 @@ int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
   ws.hi_f = (double*)calloc((size_t)n, sizeof(double));
   ws.fire = (char*)calloc((size_t)n, 1);
   ok = ok && ws.arg && ws.resp && ws.iw && ws.w && ws.X && ws.Xn && ws.Xs && ws.tau && ws.mem && ws.sq && ws.sv &&
-       ws.last_event && ws.bucket && ws.bucket_count && ws.first_bracket && ws.lo_theta && ws.lo_f &&
+       ws.last_event && ws.bucket && ws.bucket_count && ws.last_step && ws.run_len && ws.first_bracket && ws.lo_theta && ws.lo_f &&
        ws.hi_theta && ws.hi_f && ws.fire;
   if (!ok) {
     snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
@@ -616,7 +629,7 @@ int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
   for (k = 0; k < 7; ++k) free(ws.K[k]);
   for (k = 0; k < 5; ++k) free(ws.R[k]);
   free(ws.tau); free(ws.mem); free(ws.sq); free(ws.sv); free(ws.last_event); free(ws.bucket);
-  free(ws.bucket_count); free(ws.first_bracket); free(ws.lo_theta); free(ws.lo_f); free(ws.hi_theta);
+  free(ws.bucket_count); free(ws.last_step); free(ws.run_len); free(ws.first_bracket); free(ws.lo_theta); free(ws.lo_f); free(ws.hi_theta);
   free(ws.hi_f); free(ws.fire);
   return (int)res->status;
 }

@@ -1,0 +1,75 @@
+"""``elgen simulate SPEC``: run the compiled event-triggered simulator and save the run folder."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from .common import add_spec_argument, load, print_json, print_table
+
+FAILED = ("diverged", "zeno_suspected", "step_limit", "event_limit")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="run the compiled event-triggered simulation",
+                       description="Simulate the spec with the compiled C driver (building the library first if "
+                                   "needed) and write summary.json, trajectory.npz, events.csv and plots to the run "
+                                   "folder (--out, default <codegen root>/runs/<name>). Exit 3 when the run ends "
+                                   "diverged, zeno_suspected or at a step/event limit (partial results are saved).")
+    add_spec_argument(p)
+    p.add_argument("--out", metavar="DIR", help="run folder (default: codegen_out/runs/<spec name>)")
+    p.add_argument("--method", choices=("rk4", "dopri5"), help="integration method (default: the spec's)")
+    p.add_argument("--t-end", type=float, metavar="T", help="final time (default: the spec's)")
+    p.add_argument("--codegen-dir", metavar="DIR", help="root folder of the builds (default $ELGEN_CODEGEN_DIR "
+                                                        "or ./codegen_out)")
+    p.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    p.add_argument("--json", action="store_true", help="print summary.json instead of the tables")
+    p.set_defaults(run=run)
+
+
+def _fmt(v, digits=6):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}" if math.isfinite(v) else str(v)
+    return str(v)
+
+
+def run(args) -> int:
+    from ..codegen import codegen, root_folder
+    from ..errors import SpecError
+    from ..sim import simulate
+    spec = load(args)
+    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
+    b = codegen(spec, out=args.codegen_dir)
+    res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True)
+    folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
+    folder = res.save(folder, plots=not args.no_plots)
+    s = res.summary
+    if args.json:
+        print_json(s)
+    else:
+        ev = s["events"]
+        print(f"spec {s['spec']}: {s['controller']} / {s['trigger']} trigger, {s['method']}"
+              + (f" h = {s['step']:g}" if s["step"] else f" rtol {s['rtol']:g}, atol {s['atol']:g}")
+              + f", t_end {s['t_end']:g} s, {s['n_agents']} followers")
+        rows = [(i + 1, ev["per_agent"][i], _fmt(ev["min_inter_event_time"][i]), _fmt(ev["t_delta"][i]))
+                for i in range(min(s["n_agents"], 30))]
+        print_table(rows, ["agent", "events (t>0)", "min inter-event time", "t_delta"])
+        if s["n_agents"] > 30:
+            print(f"({s['n_agents'] - 30} more agents in summary.json)")
+        print(f"events total {ev['total']}; steps {s['steps']}; simulation {s['wall_time_s']:.3f} s, "
+              f"build {s['build_time_s']:.2f} s ({'cached' if s['build']['cached'] else 'compiled'})")
+        print(f"final: max ||q_i - q_0|| = {_fmt(s['final']['max_position_error'])}, "
+              f"max ||dq_i|| = {_fmt(s['final']['max_velocity'])} at t = {_fmt(s['t_final'])}; "
+              f"converged (< {s['consensus_tol']:g}): {'yes' if s['converged'] else 'no'}")
+        print(f"status: {s['status']}" + (f" ({s['message']})" if s["message"] else ""))
+    print(f"results in {folder}")
+    if s["status"] in FAILED:
+        import sys
+        print(f"elgen simulate: run ended with status {s['status']}: {s['message']} (partial results saved in "
+              f"{folder})", file=sys.stderr)
+        return 3
+    if s["status"] == "interrupted":
+        return 130
+    return 0
