@@ -38,7 +38,7 @@ from .generate import AGENT_SOURCE, write_sources
 ENV_ROOT = "ELGEN_CODEGEN_DIR"
 DEFAULT_ROOT = "codegen_out"
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c")
-ABI_VERSION = 1
+ABI_VERSION = 2
 _LOADED: dict[str, ctypes.CDLL] = {}
 
 

@@ -32,6 +32,7 @@ class Problem(ctypes.Structure):
                 ("q0", P_dbl), ("x0", P_dbl), ("par", P_dbl), ("gains", P_dbl),
                 ("method", c_int), ("t_end", c_dbl), ("h", c_dbl), ("rtol", c_dbl), ("atol", c_dbl),
                 ("h_max", c_dbl), ("h_init", c_dbl), ("event_tol", c_dbl), ("event_samples", c_int),
+                ("event_resolution", c_dbl),
                 ("out_dt", c_dbl), ("cap_out", c_int),
                 ("divergence_bound", c_dbl), ("zeno_window", c_dbl), ("zeno_events", c_int),
                 ("zeno_min_interval", c_dbl), ("max_steps", c_int), ("max_events", c_int)]
@@ -60,6 +61,7 @@ class Settings:
     initial_step: float = 0.0
     event_tol: float = 1e-12
     event_samples: int = 4
+    event_resolution: float = 1e-3
     divergence_bound: float = 1e6
     zeno_window: float = 0.01
     zeno_events: int = 1000
@@ -123,7 +125,8 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  indptr=_ptr(indptr, P_int), indices=_ptr(indices, P_int), weights=_ptr(weights, P_dbl),
                  q0=_ptr(q0, P_dbl), x0=_ptr(x0, P_dbl), par=_ptr(par, P_dbl), gains=_ptr(gains, P_dbl),
                  method=METHODS[s.method], t_end=s.t_end, h=s.h, rtol=s.rtol, atol=s.atol, h_max=s.max_step,
-                 h_init=s.initial_step, event_tol=s.event_tol, event_samples=s.event_samples, out_dt=s.out_dt,
+                 h_init=s.initial_step, event_tol=s.event_tol, event_samples=s.event_samples,
+                 event_resolution=s.event_resolution, out_dt=s.out_dt,
                  cap_out=cap, divergence_bound=s.divergence_bound, zeno_window=s.zeno_window,
                  zeno_events=s.zeno_events, zeno_min_interval=s.zeno_min_interval, max_steps=s.max_steps,
                  max_events=s.max_events)

@@ -45,7 +45,8 @@ def settings_for(spec, law, method: str | None = None, t_end: float | None = Non
     max_steps = sim.max_steps if sim.max_steps is not None else (nsteps + 10 if method == "rk4" else DOPRI5_MAX_STEPS)
     return Settings(method=method, t_end=t_end, h=h, rtol=sim.rtol, atol=sim.atol, out_dt=dt,
                     max_step=sim.max_step, initial_step=sim.initial_step, event_tol=sim.event_tol,
-                    event_samples=sim.event_samples, divergence_bound=sim.divergence_bound,
+                    event_samples=sim.event_samples, event_resolution=sim.event_resolution,
+                    divergence_bound=sim.divergence_bound,
                     zeno_window=sim.zeno_window, zeno_events=sim.zeno_events,
                     zeno_min_interval=sim.zeno_min_interval, max_steps=max_steps,
                     max_events=max(sim.max_events, spec.n + 1))

@@ -364,7 +364,8 @@ class SimulationSpec:
     max_step: float = 0.0                 # dopri5 largest step; 0: no limit
     initial_step: float = 0.0             # dopri5 first step; 0: automatic
     event_tol: float = 1e-12              # dopri5 event location tolerance (s)
-    event_samples: int = 4                # dopri5 trigger samples per step on the dense output
+    event_samples: int = 4                # dopri5 trigger samples per step on the dense output (at least)
+    event_resolution: float = 1e-3        # dopri5 trigger samples at most this far apart (s); 0: off
     divergence_bound: float = 1e6         # any |state| above it: status diverged
     zeno_window: float = 0.01             # more than zeno_events events of one agent in one window
     zeno_events: int = 1000               #   of this length (s): status zeno_suspected
@@ -388,6 +389,7 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
                          initial_step=t.number("initial_step", d.initial_step, nonnegative=True),
                          event_tol=t.number("event_tol", d.event_tol, positive=True),
                          event_samples=t.integer("event_samples", d.event_samples, minimum=1),
+                         event_resolution=t.number("event_resolution", d.event_resolution, nonnegative=True),
                          divergence_bound=t.number("divergence_bound", d.divergence_bound, positive=True),
                          zeno_window=t.number("zeno_window", d.zeno_window, nonnegative=True),
                          zeno_events=t.integer("zeno_events", d.zeno_events, minimum=1),

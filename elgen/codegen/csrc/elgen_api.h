@@ -17,7 +17,8 @@
  *           agent with f_i >= 0 has an event at the step's end time (inter-event times are
  *           multiples of h).
  *   dopri5: Dormand-Prince 5(4) with dense output; each f_i is sampled on the dense output inside
- *           every accepted step (event_samples points), the first crossing is located to
+ *           every accepted step (at least event_samples points, at most event_resolution apart:
+ *           an excursion of f_i above 0 shorter than that can be missed), the first crossing is located to
  *           event_tol; the integration is cut there, every agent with f_i >= 0 at that instant
  *           has an event (simultaneous events handled together), and the integration restarts.
  * Output samples record the state and the held tau / memory in force at the sample time (right-
@@ -32,7 +33,7 @@ extern "C" {
 
 typedef long long int elgen_int;   /* the casadi_int the agent functions were generated with */
 
-#define ELGEN_ABI_VERSION 1
+#define ELGEN_ABI_VERSION 2
 
 /* methods */
 #define ELGEN_RK4 0
@@ -68,7 +69,8 @@ typedef struct {
   double h_max;              /* dopri5 largest step (<= 0: no limit)                        */
   double h_init;             /* dopri5 first step (<= 0: automatic)                         */
   double event_tol;          /* dopri5 event location tolerance in time                     */
-  elgen_int event_samples;   /* dopri5 trigger samples per step on the dense output         */
+  elgen_int event_samples;   /* dopri5 trigger samples per step on the dense output (at     */
+  double event_resolution;   /*   least), spaced at most event_resolution apart (<= 0: off)  */
   double out_dt;             /* output sampling interval (rk4: rounded to a multiple of h)  */
   elgen_int cap_out;         /* rows of the output buffers                                  */
   /* guards */

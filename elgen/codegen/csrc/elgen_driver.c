@@ -479,12 +479,17 @@ static void run_dopri5(ws_t* ws) {
                          D7 * Kk[6][c]);
     }
     /* triggers sampled inside the step (not at its left end: the events just handled are ignored there) */
-    elgen_int s_min = ns + 1;
+    elgen_int nsamp = ns;
+    if (pb->event_resolution > 0.0) {
+      double need = ceil(h / pb->event_resolution);
+      if (need > (double)nsamp) nsamp = need > 1e6 ? 1000000 : (elgen_int)need;
+    }
+    elgen_int s_min = nsamp + 1;
     for (elgen_int i = 0; i < n; ++i) {
-      ws->first_bracket[i] = ns + 1;
+      ws->first_bracket[i] = nsamp + 1;
       double prev_th = 0.0, prev_f = -1.0;
-      for (elgen_int sidx = 1; sidx <= ns && sidx <= s_min; ++sidx) {
-        double th = (double)sidx / (double)ns;
+      for (elgen_int sidx = 1; sidx <= nsamp && sidx <= s_min; ++sidx) {
+        double th = (double)sidx / (double)nsamp;
         double f = trigger_dense(ws, i, th, t + th * h);
         if (isnan(f)) f = 0.0;   /* treated as a crossing; the state check below reports it */
         if (f >= 0.0) {
@@ -496,7 +501,7 @@ static void run_dopri5(ws_t* ws) {
         prev_th = th; prev_f = f;
       }
     }
-    if (s_min > ns) {                       /* no event in this step */
+    if (s_min > nsamp) {                    /* no event in this step */
       record_dense(ws, t, h, t + h, &next_sample);
       double t_new = last ? pb->t_end : t + h;
       if (!state_ok(ws, Y1, t_new)) break;

@@ -33,7 +33,7 @@ int main(void) {
   pb.zeno_window = 0.0; pb.zeno_events = 1000; pb.zeno_min_interval = 0.0;
   pb.max_steps = steps + 10;
   pb.max_events = n * (steps + 2);
-  pb.event_samples = 4; pb.rtol = 1e-8; pb.atol = 1e-10; pb.event_tol = 1e-12;
+  pb.event_samples = 4; pb.event_resolution = 1e-3; pb.rtol = 1e-8; pb.atol = 1e-10; pb.event_tol = 1e-12;
 
   elgen_result res = {0};
   res.t = malloc(sizeof(double) * pb.cap_out);
