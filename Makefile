@@ -14,6 +14,9 @@ test:  ## the default test suite (under ~10 min on 2 cores)
 test-slow:  ## long-running tests only
 	$(PYTEST) -q -n $(JOBS) -m slow
 
+bench:  ## speed of the compiled simulator (DESIGN.md §3): table + bench_out/bench.json; not part of make test
+	$(PYTHON) -m elgen.sim.bench --out bench_out
+
 test-all:
 	$(PYTEST) -q -n $(JOBS)
 

@@ -65,3 +65,34 @@ def test_adaptive_terms_and_trigger_errors():
     rhs = gamma / 2 * np.linalg.norm(s, axis=2) + sigma * np.exp(-kappa * res.t)[:, None]
     assert np.all(lhs < rhs)
     assert np.allclose(e[0], 0) and np.allclose(eps[0], 0)                     # t = 0 is an event
+
+
+def test_network_functions_match_the_simulator():
+    """The CasADi whole-network functions (map over agents, sparse L22) reproduce the simulator's samples:
+    the held inputs at t = 0, the errors and Lyapunov terms along the run, and the rk4 step."""
+    from elgen.control import law_for_spec, network_functions, runtime_inputs
+    from elgen.control.network import columns
+    spec = elgen.load_spec(PAPER / "sim3_adaptive.toml", ["simulation.t_end=0.2", "simulation.output_step=1e-3"])
+    res = elgen.simulate(spec)
+    law = law_for_spec(spec)
+    nf = network_functions(law, spec.network)
+    ri = runtime_inputs(spec, law)
+    P, K = columns(ri.par), columns(ri.gains)
+    tau0, mem0 = nf.hold(columns(res.x[0]), ri.q0, P, K)
+    assert np.allclose(np.array(tau0).T, res.tau[0], rtol=1e-13, atol=1e-13)
+    assert np.allclose(np.array(mem0).T, res.memory[0], rtol=1e-13, atol=1e-13)
+    V, terms = nf.lyapunov(columns(res.x[5]), ri.q0, P, K, np.zeros((0, spec.n)))
+    assert np.allclose(np.array(terms).T, res.lyapunov_terms()[5], rtol=1e-12)
+    assert np.isclose(float(V), np.sum(np.array(terms)), rtol=1e-14)
+    # one rk4 step of h from a sample with no event inside reproduces the next sample up to O(h^5)
+    h = 5e-5
+    quiet = [j for j in range(1, len(res.t) - 1) if np.array_equal(res.tau[j], res.tau[j + 1])]
+    assert quiet, "need a sample interval without events"
+    k = quiet[0]
+    X, TAU = columns(res.x[k]), columns(res.tau[k])
+    F = lambda Z: np.array(nf.rhs(Z, TAU, ri.q0, P, K))
+    Z = X
+    for _ in range(int(round((res.t[k + 1] - res.t[k]) / h))):
+        k1 = F(Z); k2 = F(Z + h / 2 * k1); k3 = F(Z + h / 2 * k2); k4 = F(Z + h * k3)
+        Z = Z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert np.allclose(Z.T, res.x[k + 1], rtol=1e-12, atol=1e-12)

@@ -166,3 +166,29 @@ def test_failing_compiler_output_is_reported(tmp_path):
     assert r.code == 3, r
     assert "the C compiler failed" in r.err and "elgen_no_such_header.h" in r.err
     assert not [p for p in tmp_path.iterdir() if p.name.startswith("sim2_directed-")]   # nothing half-built
+
+
+def test_progress_line_and_interrupt_keep_partial_results(tmp_path):
+    """A long run shows a progress line; Ctrl-C stops the C loop at its next step, the partial run is
+    saved with status 'interrupted' and the command exits 130."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from conftest import ROOT
+    out = tmp_path / "run"
+    env = dict(os.environ, ELGEN_PROGRESS_AFTER="0", PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "elgen", "simulate", str(PAPER / "sim2_directed.toml"),
+                             "--t-end", "5000", "--out", str(out), "--no-plots"], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stderr.readline()          # the first progress line appears once the run has started
+    assert line.startswith("simulating: t = "), line
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stdout + stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and 0 < s["t_final"] < 5000
+    z = np.load(out / "trajectory.npz")
+    assert z["t"][-1] == pytest.approx(s["t_final"])

@@ -18,7 +18,7 @@ from .metrics import event_summary, final_errors
 from .result import SimResult
 
 DEFAULT_OUTPUT_STEP = 0.01        # s
-MAX_OUTPUT_VALUES = 20_000_000    # doubles kept in the sampled trajectory (x, tau, memory), ~160 MB
+MAX_OUTPUT_VALUES = 5_000_000     # doubles kept in the sampled trajectory (x, tau, memory), ~40 MB
 DOPRI5_MAX_STEPS = 10_000_000
 PROGRESS_AFTER_S = 3.0
 
@@ -53,21 +53,27 @@ def settings_for(spec, law, method: str | None = None, t_end: float | None = Non
 
 
 def stderr_progress(t_end: float) -> Callable[[float, float], None]:
-    """A progress line on stderr once a run has taken PROGRESS_AFTER_S seconds."""
-    state = {"last": 0.0}
+    """A progress line on stderr once a run has taken PROGRESS_AFTER_S seconds ($ELGEN_PROGRESS_AFTER
+    overrides it), then every 0.5 s on a terminal, every 5 s otherwise."""
+    try:
+        after = float(os.environ.get("ELGEN_PROGRESS_AFTER", PROGRESS_AFTER_S))
+    except ValueError:
+        after = PROGRESS_AFTER_S
+    state = {"last": None}
     tty = sys.stderr.isatty()
 
     def show(t: float, wall: float) -> None:
-        if wall < PROGRESS_AFTER_S or wall - state["last"] < (0.5 if tty else 5.0):
+        if wall < after or (state["last"] is not None and wall - state["last"] < (0.5 if tty else 5.0)):
             return
         state["last"] = wall
         frac = min(1.0, t / t_end) if t_end > 0 else 0.0
-        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
-        line = f"simulating: t = {t:.4g} / {t_end:g} s ({100 * frac:.0f}%), {wall:.0f} s elapsed, ~{eta:.0f} s left"
+        eta = f", ~{wall * (1 - frac) / frac:.0f} s left" if frac > 0 else ""
+        line = f"simulating: t = {t:.4g} / {t_end:g} s ({100 * frac:.0f}%), {wall:.0f} s elapsed{eta}"
         sys.stderr.write(("\r" + line + "   ") if tty else line + "\n")
         sys.stderr.flush()
 
     show.tty = tty  # type: ignore[attr-defined]
+    show.after = after  # type: ignore[attr-defined]
     return show
 
 
@@ -91,7 +97,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *, out
     lib = b.load()
     show = stderr_progress(s.t_end) if progress is True else (progress or None)
     raw = run(lib, law.sizes(), spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show)
-    if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= PROGRESS_AFTER_S:
+    if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= show.after:
         sys.stderr.write("\n")
     p = law.p
     ev = event_summary(raw.ev_agent, raw.ev_time, raw.ev_step, spec.n, h=s.h if s.method == "rk4" else None)

@@ -1,0 +1,170 @@
+"""``make bench`` (python -m elgen.sim.bench): speed of the compiled simulator (DESIGN.md §3).
+
+Measures, in one process:
+  1. Simulation 2 (30 s, rk4, h = 5e-5, 600 000 steps) with the compiled driver: wall time per run;
+  2. the same algorithm in plain NumPy (elgen.sim.reference) on a shorter horizon: time per step, and
+     the ratio to the compiled driver's time per step;
+  3. cost per agent-step for n = 10, 100, 1 000, 10 000 followers on sparse random digraphs with a
+     spanning tree from the leader (constant-gain controller, mixed trigger, rk4);
+  4. cold (compile) and cached build time.
+Prints a table and writes JSON. Targets: (1) well under 1 s, (2) >= 100x, (3) flat within 1.5x from
+n = 100 to n = 10 000, (4) cached well under 1 s, cold a few seconds.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "specs" / "paper"
+AGENTS = ROOT / "specs" / "agents"
+
+
+def random_digraph_spec(n: int, seed: int = 1, extra_edges: int = 2):
+    """n followers; follower i senses a random earlier vertex (a spanning tree rooted at the leader) and
+    ``extra_edges`` random other followers."""
+    import elgen
+    rng = np.random.default_rng(seed)
+    edges = []
+    for i in range(1, n + 1):
+        parent = int(rng.integers(0, i))
+        edges.append([i, parent, 1.0])
+        seen = {parent, i}
+        for j in rng.integers(1, n + 1, size=extra_edges):
+            j = int(j)
+            if j not in seen:
+                seen.add(j)
+                edges.append([i, j, float(rng.uniform(0.2, 1.0))])
+    data = {
+        "name": "bench_random_digraph",
+        "agent": {"file": str(AGENTS / "two_link.toml"), "parameters": {"g0": 0.0}},
+        "network": {"edges": edges, "followers": n},
+        "controller": {"kind": "constant_gain", "mu": 4.0},
+        "trigger": {"kind": "mixed", "beta1": 0.6, "beta2": 0.6, "omega": {"scale": 1.8, "rate": 0.2}},
+        "initial": {"leader": [0.5236, 1.0472], "q": rng.uniform(0.3, 0.9, (n, 2)).tolist(),
+                    "dq": rng.uniform(-0.5, 0.5, (n, 2)).tolist()},
+        "simulation": {"method": "rk4", "step": 5e-5, "output_step": 1e9},
+    }
+    return elgen.spec_from_dict(data, name="bench_random_digraph")
+
+
+def best_of(fn, repeat: int) -> tuple[float, list[float]]:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), times
+
+
+def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100, 1000, 10000),
+        agent_steps: float = 4e6) -> dict:
+    import elgen
+    from .reference import NumpyModel, simulate_rk4
+    results: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
+                                 "cpus": os.cpu_count()}, "elgen_version": elgen.__version__}
+
+    # 4. build times (first: a cold build into a fresh folder, then the cached one)
+    spec2 = elgen.load_spec(PAPER / "sim2_directed.toml")
+    with tempfile.TemporaryDirectory(prefix="elgen-bench-") as tmp:
+        t0 = time.perf_counter()
+        elgen.codegen(spec2, out=tmp)
+        cold = time.perf_counter() - t0
+        cached, cached_all = best_of(lambda: elgen.codegen(spec2, out=tmp), repeat)
+    results["build"] = {"cold_s": cold, "cached_s": cached, "cached_runs_s": cached_all}
+
+    # 1. Simulation 2, 30 s, rk4
+    build = elgen.codegen(spec2)
+    res = elgen.simulate(spec2, build=build)
+    walls = [res.summary["wall_time_s"]]
+    for _ in range(repeat - 1):
+        walls.append(elgen.simulate(spec2, build=build).summary["wall_time_s"])
+    steps = res.summary["steps"]
+    c_wall = min(walls)
+    results["sim2"] = {"t_end": 30.0, "h": 5e-5, "steps": steps, "wall_s": c_wall, "wall_runs_s": walls,
+                       "per_step_us": c_wall / steps * 1e6, "events": res.summary["events"]["total"]}
+
+    # 2. plain NumPy, same algorithm, shorter horizon
+    model = NumpyModel.from_agent(spec2.agent)
+    n_np = int(round(numpy_horizon / 5e-5))
+    np_wall, np_all = best_of(lambda: simulate_rk4(spec2, numpy_horizon, 5e-5, model), 1)
+    ref = simulate_rk4(spec2, numpy_horizon, 5e-5, model)
+    short = elgen.simulate(spec2, t_end=numpy_horizon, build=build)
+    same_events = all(np.array_equal(a, b) for a, b in zip(short.event_steps(), ref.event_steps))
+    results["numpy"] = {"t_end": numpy_horizon, "steps": n_np, "wall_s": np_wall, "per_step_us": np_wall / n_np * 1e6,
+                        "speedup_per_step": (np_wall / n_np) / (c_wall / steps), "same_events_as_c": same_events}
+
+    # 3. scaling with n
+    scaling = []
+    for n in sizes:
+        spec = random_digraph_spec(n)
+        nsteps = max(200, int(agent_steps / n))
+        spec = spec.with_overrides({"simulation.t_end": nsteps * 5e-5})
+        b = elgen.codegen(spec)
+        wall = min(elgen.simulate(spec, build=b).summary["wall_time_s"] for _ in range(repeat))
+        r = elgen.simulate(spec, build=b)
+        wall = min(wall, r.summary["wall_time_s"])
+        scaling.append({"n": n, "edges": spec.network.n_edges, "steps": nsteps, "wall_s": wall,
+                        "per_agent_step_ns": wall / (nsteps * n) * 1e9,
+                        "per_edge_agent_step_ns": wall / (nsteps * (n + spec.network.n_edges)) * 1e9,
+                        "events": r.summary["events"]["total"], "status": r.status})
+    results["scaling"] = scaling
+    per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
+    big = [per[n] for n in per if n >= 100]
+    results["targets"] = {
+        "sim2_under_1s": c_wall < 1.0,
+        "numpy_ratio_at_least_100": results["numpy"]["speedup_per_step"] >= 100,
+        "flat_100_to_10000_within_1.5x": (max(big) / min(big) <= 1.5) if len(big) >= 2 else None,
+        "flatness_ratio": max(big) / min(big) if len(big) >= 2 else None,
+        "cached_build_under_1s": cached < 1.0,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
+    return results
+
+
+def print_table(r: dict) -> None:
+    from tabulate import tabulate
+    rows = [
+        ["Sim 2, 30 s rk4 (600k steps), compiled", f"{r['sim2']['wall_s']:.3f} s",
+         f"{r['sim2']['per_step_us']:.3f} us/step", "target < 1 s"],
+        [f"same algorithm, plain NumPy ({r['numpy']['t_end']:g} s)", f"{r['numpy']['wall_s']:.3f} s",
+         f"{r['numpy']['per_step_us']:.1f} us/step",
+         f"speed-up {r['numpy']['speedup_per_step']:.0f}x (target >= 100x); same events: "
+         f"{r['numpy']['same_events_as_c']}"],
+        ["build, cold (generate + compile)", f"{r['build']['cold_s']:.2f} s", "", "target: a few s"],
+        ["build, cached", f"{r['build']['cached_s']:.3f} s", "", "target < 1 s"],
+    ]
+    print(tabulate(rows, headers=["benchmark", "time", "per step", "note"], tablefmt="simple"))
+    print()
+    rows = [[s["n"], s["edges"], s["steps"], f"{s['wall_s']:.3f}", f"{s['per_agent_step_ns']:.1f}",
+             f"{s['per_edge_agent_step_ns']:.1f}", s["events"], s["status"]] for s in r["scaling"]]
+    print(tabulate(rows, headers=["n", "|E|", "steps", "wall (s)", "ns / agent-step", "ns / (n+|E|)-step",
+                                  "events", "status"], tablefmt="simple"))
+    t = r["targets"]
+    print(f"\nflatness n = 100 .. 10 000: max/min = {t['flatness_ratio']:.2f} (target <= 1.5)")
+    print("targets: " + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t.items() if isinstance(v, bool)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m elgen.sim.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="bench_out", help="folder for bench.json (default bench_out)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (a smoke run)")
+    a = ap.parse_args(argv)
+    kw = {"sizes": (10, 100, 1000), "agent_steps": 4e5, "numpy_horizon": 0.05} if a.quick else {}
+    r = run(Path(a.out), repeat=a.repeat, **kw)
+    print_table(r)
+    print(f"\nwritten {Path(a.out) / 'bench.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
