@@ -138,16 +138,29 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
     fn.restype = ctypes.c_int
 
     t0 = time.perf_counter()
-    thread = threading.Thread(target=fn, args=(ctypes.byref(pb), ctypes.byref(res)), daemon=True)
-    thread.start()
+    done = threading.Event()
+
+    def work():
+        try:
+            fn(ctypes.byref(pb), ctypes.byref(res))
+        finally:
+            done.set()
+
+    # Wait on an Event, not Thread.join: an interrupted join can mark a running thread as stopped
+    # (CPython 3.11), and the buffers must outlive the C call in every case.
+    threading.Thread(target=work, daemon=True, name="elgen-simulate").start()
     try:
-        while thread.is_alive():
-            thread.join(0.2)
-            if progress is not None and thread.is_alive():
+        while not done.wait(0.2):
+            if progress is not None:
                 progress(float(res.progress_t), time.perf_counter() - t0)
     except KeyboardInterrupt:
         res.stop = 1          # the driver stops at its next step and keeps what it has
-        thread.join()
+        while True:
+            try:
+                done.wait()
+                break
+            except KeyboardInterrupt:
+                continue
     wall = time.perf_counter() - t0
     status = STATUS.get(int(res.status), f"status_{int(res.status)}")
     message = res.message.decode(errors="replace")
