@@ -99,3 +99,20 @@ def test_one_build_serves_other_numbers():
     c = elgen.codegen(elgen.load_spec(PAPER / "sim2_directed.toml", ["trigger.kind=state"]))
     assert a.folder == b.folder and b.cached
     assert c.hash != a.hash
+
+
+def test_rk4_matches_reference_three_link_adaptive_with_gravity():
+    """A 3-dof agent from a Lagrangian (derived M, C, g, base-parameter Θ), adaptive controller, gravity on."""
+    rng = np.random.default_rng(11)
+    n = 4
+    spec = elgen.spec_from_dict({
+        "agent": {"file": str(AGENTS / "three_link_planar.toml")},
+        "network": {"edges": [[1, 0, 1.0], [2, 1, 1.0], [3, 0, 0.8], [3, 2, 0.5], [4, 3, 1.2], [4, 1, 0.3]]},
+        "controller": {"kind": "adaptive", "alpha": 1.5, "K": [3.0, 2.0, 1.0], "Lambda": 2.0, "theta_hat0": 0.1},
+        "trigger": {"kind": "mixed", "gamma": [0.3, 0.5, 0.7, 0.6], "omega": {"scale": 0.5, "rate": 0.4}},
+        "initial": {"leader": [0.2, 0.4, -0.3], "q": rng.uniform(-0.5, 0.5, (n, 3)).tolist(),
+                    "dq": rng.uniform(-0.3, 0.3, (n, 3)).tolist()},
+    }, name="three_link_adaptive")
+    assert spec.agent.dof == 3 and spec.agent.has_gravity
+    res, ref = compare(spec, 0.2)
+    assert sum(len(e) - 1 for e in ref.event_steps) > 0

@@ -110,11 +110,20 @@ def _c_array(name: str, ctype: str, values) -> str:
 
 
 def example_data(spec, law: AgentLaw, steps: int = 10) -> str:
-    ri = runtime_inputs(spec, law)
+    if spec.initial is not None:
+        ri = runtime_inputs(spec, law)
+        note = ""
+    else:   # codegen does not need initial conditions; the example then starts at rest at the origin
+        from ..control.inputs import RuntimeInputs, _module
+        mod = _module(spec.controller.kind)
+        x0 = np.zeros((spec.n, law.nx))
+        ri = RuntimeInputs(x0=x0, par=np.asarray(spec.agent.param_table, float), gains=mod.gains(spec),
+                           q0=np.zeros(law.p))
+        note = " The spec has no [initial] table: the example starts with every state at 0."
     indptr, indices, weights = spec.network.csr()
     h = spec.simulation.step
-    return ("/* Numbers of the spec '%s' this folder was built from (runtime inputs of the library). */\n"
-            % spec.name + f"#define EX_N {spec.n}\n#define EX_STEPS {steps}\n#define EX_H {h!r}\n"
+    return ("/* Numbers of the spec '%s' this folder was built from (runtime inputs of the library).%s */\n"
+            % (spec.name, note) + f"#define EX_N {spec.n}\n#define EX_STEPS {steps}\n#define EX_H {h!r}\n"
             + _c_array("ex_indptr", "elgen_int", indptr) + _c_array("ex_indices", "elgen_int", indices)
             + _c_array("ex_weights", "double", weights) + _c_array("ex_q0", "double", ri.q0)
             + _c_array("ex_x0", "double", ri.x0) + _c_array("ex_par", "double", ri.par)

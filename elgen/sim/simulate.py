@@ -77,11 +77,16 @@ def stderr_progress(t_end: float) -> Callable[[float, float], None]:
     return show
 
 
-def simulate(spec, method: str | None = None, t_end: float | None = None, *, out: str | os.PathLike | None = None,
-             overrides=None, progress: bool | Callable[[float, float], None] | None = None, build=None) -> SimResult:
-    """Simulate ``spec`` (a Spec or a path) with the compiled driver. ``out`` is the codegen root folder
-    (default $ELGEN_CODEGEN_DIR or ./codegen_out). The result's ``status`` says how the run ended; the run
-    itself is not saved (``SimResult.save``)."""
+def simulate(spec, method: str | None = None, t_end: float | None = None, *,
+             codegen_dir: str | os.PathLike | None = None, overrides=None,
+             progress: bool | Callable[[float, float], None] | None = None, build=None) -> SimResult:
+    """Simulate ``spec`` (a Spec or a path to one) with the compiled driver.
+
+    ``method`` / ``t_end`` override the spec's; ``overrides`` are ``--set``-style dotted keys;
+    ``codegen_dir`` is the root folder of the builds (default $ELGEN_CODEGEN_DIR or ./codegen_out);
+    ``build`` reuses an ``elgen.codegen`` result; ``progress=True`` prints a progress line on stderr for
+    runs longer than a few seconds (or pass a callable ``f(t, wall_s)``). The result's ``status`` says how
+    the run ended (it does not raise for diverged / zeno_suspected / limits); save it with ``.save(dir)``."""
     from ..codegen import codegen
     from ..spec import Spec, load_spec
     if not isinstance(spec, Spec):
@@ -89,7 +94,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *, out
     elif overrides:
         spec = spec.with_overrides(overrides)
     spec.require("controller", "trigger", "initial")
-    b = build if build is not None else codegen(spec, out=out)
+    b = build if build is not None else codegen(spec, out=codegen_dir)
     from ..control import law_for_spec
     law = b.law if b.law is not None else law_for_spec(spec)
     s = settings_for(spec, law, method, t_end)
