@@ -114,5 +114,5 @@ def test_rk4_matches_reference_three_link_adaptive_with_gravity():
                     "dq": rng.uniform(-0.3, 0.3, (n, 3)).tolist()},
     }, name="three_link_adaptive")
     assert spec.agent.dof == 3 and spec.agent.has_gravity
-    res, ref = compare(spec, 0.2)
+    res, ref = compare(spec, 0.1)
     assert sum(len(e) - 1 for e in ref.event_steps) > 0
