@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import elgen
@@ -168,6 +169,6 @@ def test_adaptive_admissibility(cli_in):
     assert res.controller == "adaptive" and res.certified
     names = {r.name: r for r in res.rows}
     assert names["gamma_i < 1"].value == pytest.approx(0.6) and names["K_i > 0"].value == pytest.approx(1.0)
-    assert names["Lambda_i > 0"].value == pytest.approx(10.0)
+    assert names["Lambda_i > 0"].value == pytest.approx(np.linalg.eigvalsh(spec.Lambda[0])[0])
     r = cli_in("design", PAPER / "sim3_adaptive.toml", "--strict")
     assert r.code == 0 and "ARE admissible" in r.out

@@ -76,7 +76,8 @@ class Spec:
         Models are cached per process by their agent definition, so the many specs of a sweep that
         differ only in gains or initial conditions share one model."""
         from ..model import build_agent
-        key = json.dumps(self.data.get("agent"), sort_keys=True, default=str) + "|" + str(self.agent_dir)
+        key = (json.dumps(self.data.get("agent"), sort_keys=True, default=str) + "|" + str(self.agent_dir)
+               + f"|n={self.n}")   # the parameter table has one row per follower
         if isinstance(self.agent_spec, UrdfAgentSpec):   # the model also depends on the URDF file's content
             key += "|" + hashlib.sha256(self.agent_spec.urdf.read_bytes()).hexdigest()
         model = _MODEL_CACHE.get(key)
