@@ -16,7 +16,8 @@ from .model import AgentModel
 from .network import Network
 from .sim import SimResult, simulate
 from .spec import Spec, load_spec, spec_from_dict
+from .verify import VerifyReport, verify
 
 __all__ = ["__version__", "load_spec", "spec_from_dict", "Spec", "check", "CheckReport", "design", "AgentModel",
            "Network", "SpecError", "ElgenError", "BuildError", "RunError", "codegen", "Build", "simulate",
-           "SimResult"]
+           "SimResult", "verify", "VerifyReport"]

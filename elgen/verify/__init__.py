@@ -1,0 +1,111 @@
+"""Lyapunov verification: the proofs' claims along trajectories and in state space (``elgen verify``)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import casadi as ca
+import numpy as np
+
+from ..errors import SpecError
+from ..spec import Spec
+from .claims import LyapunovSetup, adaptive, constant_gain, variable_gain
+from .closed_loop import build_loop
+from .report import Row, VerifyReport, plot_checks
+from .search import default_box, search_claim, trajectory_box
+from .trajectory import check_along, stack_run, vdot_series
+
+
+def lyapunov_setup(spec: Spec, *, mu_bar: float | None = None) -> LyapunovSetup:
+    """The network closed loop of ``spec`` with its Lyapunov function and claims."""
+    loop = build_loop(spec)
+    if loop.kind == "variable_gain":
+        return variable_gain(loop, mu_bar=mu_bar)
+    if loop.kind == "adaptive":
+        return adaptive(loop)
+    from ..design import design
+    from ..design.coefficients import p_coefficients
+    res = design(spec)
+    pb = res.p_bound()
+    kind = loop.trigger
+    scale, rate = np.asarray(pb.omega_scale, float), np.asarray(pb.omega_rate, float)
+    b1, b2 = (0.0, 0.0) if kind == "time" else (pb.beta1, pb.beta2)
+
+    def p_sx(x, y, t):
+        ob = 0 if kind == "state" else ca.sqrt(sum(scale[i] * ca.exp(-rate[i] * t) for i in range(len(scale))))
+        c = p_coefficients(pb.mu, b1, b2, lambda_min_Q=pb.lambda_min_Q, gamma_max=pb.gamma_max,
+                           norm_L22=pb.norm_L22, k_M=pb.k_M, k_C=pb.k_C, omega_bar=ob)
+        return c.p(x, y)
+
+    setup = constant_gain(loop, res.gamma.choice.gamma, p_bound=p_sx)
+    setup.constants.update(gamma_method=res.gamma.choice.method, k_M=pb.k_M, k_C=pb.k_C)
+    return setup
+
+
+def _resolve(target, overrides, method, t_end):
+    """(spec for the claims, SimResult or None, run folder or None)."""
+    from ..sim import SimResult, simulate
+    from ..spec import load_spec
+    if isinstance(target, SimResult):
+        spec = target.spec()
+        return (spec.with_overrides(overrides) if overrides else spec), target, target.folder
+    if isinstance(target, Spec):
+        spec = target.with_overrides(overrides) if overrides else target
+        return spec, simulate(spec, method=method, t_end=t_end), None
+    path = Path(target)
+    if path.is_dir():
+        if not (path / "summary.json").exists():
+            raise SpecError(f"'{path}' is not a run folder (no summary.json); give a run folder or a spec file")
+        run = SimResult.load(path)
+        spec = run.spec()
+        return (spec.with_overrides(overrides) if overrides else spec), run, path
+    spec = load_spec(path, overrides)
+    return spec, simulate(spec, method=method, t_end=t_end), None
+
+
+def verify(target: Any, *, overrides: Mapping | Iterable[str] | None = None, search: bool = True,
+           starts: int = 8, box: str = "auto", seed: int = 0, method: str | None = None,
+           t_end: float | None = None, mu_bar: float | None = None, plots: str | Path | None = None) -> VerifyReport:
+    """Check the claims of the proof for the spec's controller.
+
+    ``target``: a SimResult, a run folder, a Spec or a spec file (simulated first). ``overrides`` change
+    the spec the claims are built from (not the run's data): e.g. a smaller β checks whether the run's
+    errors stayed in that trigger's set. ``box``: 'trajectory' (the visited states, widened), 'range'
+    (the operating range) or 'auto' (trajectory when there is one). ``plots``: folder for lyapunov.png.
+    """
+    spec, run, folder = _resolve(target, overrides, method, t_end)
+    spec.require("controller", "trigger", "initial")
+    setup = lyapunov_setup(spec, mu_bar=mu_bar)
+    report = VerifyReport(spec=spec.name, controller=setup.loop.kind, trigger=setup.loop.trigger,
+                          constants={k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                                     for k, v in setup.constants.items()},
+                          run=None if folder is None else str(folder))
+    samples = None
+    if run is not None:
+        samples = stack_run(setup, run)
+        checks = check_along(setup, samples)
+        for c in checks:
+            report.rows.append(Row(c.claim.name, c.claim.title, c.claim.label, "trajectory", c.holds, c.worst,
+                                   c.at_time, c.claim.informational, c.note))
+        if plots is not None:
+            V, Vdot = vdot_series(setup, samples)
+            report.plots = plot_checks(checks, V, Vdot, samples.t, f"{spec.name}: {setup.loop.kind}, "
+                                       f"{setup.loop.trigger} trigger", Path(plots))
+    if search:
+        use_traj = samples is not None and box in ("auto", "trajectory")
+        if box == "trajectory" and samples is None:
+            raise SpecError("--box trajectory needs a run", key="--box")
+        b = (trajectory_box(setup, samples.X, samples.W, float(samples.t[-1])) if use_traj
+             else default_box(setup, spec))
+        report.box = b.to_dict()
+        for k, claim in enumerate(setup.claims):
+            if not claim.search or claim.kind == "integral":
+                continue
+            r = search_claim(setup, claim, b, starts=starts, seed=seed + k)
+            note = f"{r.solved} of {r.starts} local searches converged"
+            report.rows.append(Row(claim.name, claim.title, claim.label, "state space", r.holds,
+                                   float(r.margin), r.point if not r.holds else None, claim.informational, note))
+    return report
+
+
+__all__ = ["verify", "VerifyReport", "lyapunov_setup"]
