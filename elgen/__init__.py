@@ -6,6 +6,7 @@ Public API (see README.md)::
     report = elgen.check(spec)
     build = elgen.codegen(spec)                  # compiled library (cached by content hash)
     res = elgen.simulate(spec, method="rk4")     # SimResult; res.save("run_dir")
+    df = elgen.sweep(spec, vary=["trigger.beta1=0.1:0.6:6"], out="sweep_dir")   # pandas DataFrame
 """
 from ._version import __version__
 from .check import CheckReport, check
@@ -16,7 +17,8 @@ from .model import AgentModel
 from .network import Network
 from .sim import SimResult, simulate
 from .spec import Spec, load_spec, spec_from_dict
+from . import sweep   # callable: elgen.sweep(spec, ...) runs elgen.sweep.sweep
 
 __all__ = ["__version__", "load_spec", "spec_from_dict", "Spec", "check", "CheckReport", "design", "AgentModel",
            "Network", "SpecError", "ElgenError", "BuildError", "RunError", "codegen", "Build", "simulate",
-           "SimResult"]
+           "SimResult", "sweep"]

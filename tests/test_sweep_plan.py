@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -86,6 +87,10 @@ def test_random_graph_samples_are_valid_specs(spec):
     (["--random", "controller.mu=2:1", "--samples", "2"], "controller.mu", "below HI"),
     (["--random", "controller.mu=1:2"], "--samples", "need --samples"),
     (["--random-graph", "2", "--samples", "2"], "--random-graph", "[0, 1]"),
+    (["--vary", "controller.mu=8:-1:4"], "controller.mu", "positive"),
+    (["--vary", "controller.mu=1:2:3", "--t-end", "0"], "--t-end", "positive"),
+    (["--vary", "controller.mu=1:2:3", "--workers", "0"], "--workers", ">= 1"),
+    (["--vary", "controller.mu=1:2:3", "--undirected-graph"], "--undirected-graph", "--random-graph"),
     ([], "--vary", "nothing to sweep"),
     (["--vary", "controller.mu=1:2:2", "--vary", "controller.mu=3:4:2"], "controller.mu", "twice"),
 ])
@@ -97,20 +102,80 @@ def test_bad_vary_exit_2_names_the_key(tmp_path, capsys, args, key, fragment):
     assert "Traceback" not in err
 
 
+def _row(p, status="ok", **kw):
+    return {"id": p.id, "index": p.index, **p.values, "run": 1, "attempt": 1, "status": status, "converged": True,
+            "events_total": 3, "events_per_agent": [1, 2], "max_position_error": 0.1 + 1e-17 * p.index, **kw}
+
+
+IDENTITY = {"spec": "sim2_directed", "base": "abc", "options": {}}
+
+
 def test_store_resume_and_refusal(tmp_path, spec):
     plan = build_plan(spec, ["controller.mu=2:8:4"])
-    store = ResultStore(tmp_path, plan, spec.name)
-    p0 = plan.points[0]
-    store.append({"id": p0.id, "index": 0, **p0.values, "status": "ok", "converged": True, "events_total": 3,
-                  "events_per_agent": [1, 2]})
-    # a crash mid-line: the half line is dropped on reopen and the finished row kept
-    with open(store.csv_path, "a") as f:
-        f.write(f"{plan.points[1].id},1,4.0,o")
-    store2 = ResultStore(tmp_path, plan, spec.name)
-    assert store2.done_ids() == {p0.id}
-    df = store2.finalize()
-    assert len(df) == 1 and df.loc[0, "events_per_agent"] == [1, 2]
-    assert (tmp_path / "results.parquet").exists()
+    p0, p1, p2 = plan.points[:3]
+    with ResultStore(tmp_path, plan, IDENTITY) as store:
+        store.append([_row(p0, max_position_error=0.1 + 2 ** -40)])
+        # a crash mid-line: the half line is dropped on reopen and the finished row kept
+        with open(store.csv_path, "a") as f:
+            f.write(f"{p1.id},1,4.0,o")
+    with ResultStore(tmp_path, plan, IDENTITY) as store2:
+        assert store2.run == 2
+        assert store2.done_ids() == {p0.id}
+        store2.append([_row(p1, status="error", converged=False, message="worker lost 4 times")])
+        assert store2.done_ids() == {p0.id}            # 'error' rows are retried by a resumed sweep
+        store2.append([_row(p1), _row(p2, status="diverged", converged=False)])
+        assert store2.done_ids() == {p0.id, p1.id, p2.id}
+        df = store2.finalize()
+    assert df["id"].tolist() == [p0.id, p1.id, p2.id]        # one row per sample, the last one wins
+    assert df.loc[0, "events_per_agent"] == [1, 2] and df.loc[0, "max_position_error"] == 0.1 + 2 ** -40
+    assert df["status"].tolist() == ["ok", "ok", "diverged"] and df["converged"].tolist() == [True, True, False]
+    assert (tmp_path / "results.csv").read_text().count("\n") == 4      # compacted: header + 3 rows
+    assert pd.read_parquet(tmp_path / "results.parquet")["id"].tolist() == df["id"].tolist()
     other = build_plan(spec, ["controller.mu=2:8:5"])
-    with pytest.raises(SpecError, match="different sweep"):
-        ResultStore(tmp_path, other, spec.name)
+    with pytest.raises(SpecError, match="different sweep.*samples differ"):
+        ResultStore(tmp_path, other, IDENTITY).__enter__()
+    with pytest.raises(SpecError, match="spec content"):
+        ResultStore(tmp_path, plan, {**IDENTITY, "base": "changed"}).__enter__()
+    with pytest.raises(SpecError, match="run options"):
+        ResultStore(tmp_path, plan, {**IDENTITY, "options": {"t_end": 2.0}}).__enter__()
+
+
+def test_store_refuses_a_second_writer(tmp_path, spec):
+    plan = build_plan(spec, ["controller.mu=2:8:4"])
+    with ResultStore(tmp_path, plan, IDENTITY):
+        with pytest.raises(SpecError, match="another elgen sweep is writing"):
+            ResultStore(tmp_path, plan, IDENTITY).__enter__()
+    with ResultStore(tmp_path, plan, IDENTITY):      # released on exit
+        pass
+
+
+def test_every_grid_value_is_checked(spec):
+    with pytest.raises(SpecError, match="'controller.mu' to 0, -2: expected a positive"):
+        build_plan(spec, ["controller.mu=4:-2:4"])     # the first value is fine, the last is not
+    with pytest.raises(SpecError, match="controller.mu"):
+        build_plan(spec, samples=2, randoms=["controller.mu=-1:3"])
+
+
+def test_structures_group_the_builds(spec):
+    one = elgen.load_spec(PAPER / "one_link_mixed.toml")
+    plan = build_plan(one, ["trigger.kind=[mixed, time]", "trigger.beta=[1, 2]"])
+    assert plan.structures() == [{"trigger.kind": "mixed"}, {"trigger.kind": "time"}]
+    assert build_plan(spec, ["controller.mu=2:8:4"]).structures() == [{}]
+    assert plan.value_columns == ["trigger.kind", "trigger.beta"]
+
+
+def test_variable_gain_random_graph_needs_undirected():
+    one = elgen.load_spec(PAPER / "one_link_mixed.toml")
+    with pytest.raises(SpecError, match="undirected-graph"):
+        build_plan(one, samples=2, graph=RandomGraph(density=0.2))
+    plan = build_plan(one, samples=2, graph=RandomGraph(density=0.2, undirected=True))
+    for p in plan.points:
+        assert one.with_overrides(p.overrides).network.follower_undirected
+
+
+def test_api_bad_input_raises_spec_error(tmp_path):
+    with pytest.raises(SpecError, match="nosuch"):
+        elgen.sweep(SIM2, vary=["nosuch.key=1:2:2"], out=tmp_path)
+    with pytest.raises(SpecError, match="t_end"):
+        elgen.sweep(SIM2, vary=["controller.mu=1:2:2"], t_end=-1, out=tmp_path)
+    assert not (tmp_path / "results.csv").exists()

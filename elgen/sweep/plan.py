@@ -1,7 +1,8 @@
 """What a sweep runs: a grid over dotted spec keys and/or random samples, each sample one simulation.
 
 Each sample is a set of spec overrides with a stable id (its index and a hash of its overrides), so a
-rerun into the same folder can tell which samples are already done.
+rerun into the same folder can tell which samples are already done. The plan is checked before anything
+runs: every grid value of every key, and both ends of every random range, must give a valid spec.
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import itertools
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -21,6 +22,9 @@ from ..spec import Spec
 
 VARY_FORMAT = "KEY=LO:HI:N (linear grid), KEY=LO:HI:N:log (log grid) or KEY=[v1,v2,...]"
 RANDOM_FORMAT = "KEY=LO:HI (uniform; every entry of an array-valued key is drawn independently)"
+CLI = "command line"
+# Keys whose value changes the generated code (the rest are runtime inputs of one build).
+STRUCTURAL = ("name", "agent", "controller.kind", "trigger.kind")
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
@@ -56,7 +60,7 @@ class Sample:
 
     def __post_init__(self):
         if not self.id:
-            digest = hashlib.sha1(json.dumps(self.overrides, sort_keys=True, default=_num).encode()).hexdigest()[:10]
+            digest = hashlib.sha1(canonical(self.overrides).encode()).hexdigest()[:10]
             object.__setattr__(self, "id", f"s{self.index:06d}-{digest}")
 
 
@@ -69,12 +73,37 @@ class Plan:
     seed: int = 0
     points: list[Sample] = field(default_factory=list)
 
+    @property
+    def value_columns(self) -> list[str]:
+        """The table's columns for the varied values, in the order they were given."""
+        cols: list[str] = []
+        for s in self.points:
+            for k in s.values:
+                if k not in cols:
+                    cols.append(k)
+        return cols
+
     def describe(self) -> dict:
         return {"axes": [{"key": a.key, "values": list(a.values)} for a in self.axes],
-                "random": [{"key": r.key, "lo": r.lo, "hi": r.hi} for r in self.randoms],
-                "graph": None if self.graph is None else vars(self.graph),
-                "samples": self.samples, "seed": self.seed, "n_points": len(self.points),
-                "ids": [s.id for s in self.points]}
+                "random": [asdict(r) for r in self.randoms],
+                "graph": None if self.graph is None else asdict(self.graph),
+                "samples": self.samples, "seed": self.seed, "n_points": len(self.points)}
+
+    def structures(self, points: Sequence[Sample] | None = None) -> list[dict]:
+        """The distinct structural overrides among ``points`` (one build each); [{}] when none varies."""
+        seen: dict[str, dict] = {}
+        for s in self.points if points is None else points:
+            sub = {k: v for k, v in s.overrides.items() if is_structural(k)}
+            seen.setdefault(canonical(sub), sub)
+        return list(seen.values()) or [{}]
+
+
+def canonical(obj) -> str:
+    return json.dumps(obj, sort_keys=True, default=_num)
+
+
+def is_structural(key: str) -> bool:
+    return any(key == p or key.startswith(p + ".") for p in STRUCTURAL)
 
 
 def _num(v):
@@ -87,7 +116,16 @@ def _num(v):
 
 def _bad(option: str, text: str, message: str) -> SpecError:
     key = text.split("=", 1)[0].strip() if "=" in text else text
-    return SpecError(f"{option} {text!r}: {message}", file="command line", key=key or None)
+    return SpecError(f"{option} {text!r}: {message}", file=CLI, key=key or None)
+
+
+def _scalar(text: str):
+    text = text.strip()
+    if re.fullmatch(_NUM, text):
+        return float(text)
+    if text in ("true", "false"):
+        return text == "true"
+    return text.strip("\"'")
 
 
 def parse_vary(text: str) -> Axis:
@@ -99,13 +137,13 @@ def parse_vary(text: str) -> Axis:
     if rhs.startswith("["):
         if not rhs.endswith("]"):
             raise _bad("--vary", text, f"unterminated list; expected {VARY_FORMAT}")
-        items = [s.strip() for s in rhs[1:-1].split(",") if s.strip()]
+        items = [s for s in rhs[1:-1].split(",") if s.strip()]
         if not items:
             raise _bad("--vary", text, "the list of values is empty")
-        values = []
-        for it in items:
-            values.append(float(it) if re.fullmatch(_NUM, it) else it.strip("\"'"))
-        return Axis(key, tuple(values))
+        values = tuple(_scalar(it) for it in items)
+        if len(set(map(canonical, values))) != len(values):
+            raise _bad("--vary", text, "the list repeats a value")
+        return Axis(key, values)
     parts = rhs.split(":")
     if len(parts) not in (3, 4) or not all(re.fullmatch(_NUM, p.strip()) for p in parts[:2]):
         raise _bad("--vary", text, f"expected {VARY_FORMAT}")
@@ -137,6 +175,8 @@ def parse_random(text: str) -> RandomRange:
     if not key or len(parts) != 2 or not all(re.fullmatch(_NUM, p.strip()) for p in parts):
         raise _bad("--random", text, f"expected {RANDOM_FORMAT}")
     lo, hi = float(parts[0]), float(parts[1])
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise _bad("--random", text, "the range must be finite")
     if not lo < hi:
         raise _bad("--random", text, f"LO must be below HI, got {lo:g}:{hi:g}")
     return RandomRange(key, lo, hi)
@@ -151,26 +191,52 @@ def _lookup(data: dict, key: str):
     return node, True
 
 
+def _reason(spec: Spec, key: str, value) -> str | None:
+    """Why ``key = value`` on its own gives no valid spec (None: it does)."""
+    try:
+        s = spec.with_overrides({key: value})
+        if key.startswith("agent."):
+            s.agent
+    except SpecError as exc:
+        return exc.reason
+    return None
+
+
+def _shown(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else (repr(v) if isinstance(v, str) else "an array")
+
+
 def validate_keys(spec: Spec, plan: Plan) -> None:
-    """Every varied key must name something the spec accepts: try the first value of each now."""
-    for key, value in [(a.key, a.values[0]) for a in plan.axes] + \
-                      [(r.key, _draw_like(spec, r, np.random.default_rng(0))) for r in plan.randoms]:
-        try:
-            s = spec.with_overrides({key: value})
-            if key.startswith("agent."):
-                s.agent
-        except SpecError as exc:
-            raise SpecError(f"cannot vary '{key}': {exc.reason}", file="command line", key=key) from None
+    """Every grid value (each on its own, on the base spec) and both ends of every random range must give
+    a valid spec, so a typo or an inadmissible range fails before anything runs."""
+    checks = [("--vary", a.key, list(a.values)) for a in plan.axes] + \
+             [("--random", r.key, [_fill_like(spec, r.key, r.lo), _fill_like(spec, r.key, r.hi)]) for r in plan.randoms]
+    for option, key, values in checks:
+        bad = [(v, why) for v in values if (why := _reason(spec, key, v)) is not None]
+        if bad:
+            listed = ", ".join(_shown(v) for v, _ in bad)
+            raise SpecError(f"{option} cannot set '{key}' to {listed}: {bad[0][1]}", file=CLI, key=key)
+
+
+def _shape(spec: Spec, key: str):
+    current, found = _lookup(spec.data, key)
+    if found and isinstance(current, list):
+        return np.array(current, dtype=object).shape      # entries may be expressions like "pi/6"
+    if key in ("initial.q", "initial.dq"):
+        return (spec.n, spec.dof)
+    return None
+
+
+def _fill_like(spec: Spec, key: str, value: float):
+    shape = _shape(spec, key)
+    return value if shape is None else np.full(shape, value).tolist()
 
 
 def _draw_like(spec: Spec, r: RandomRange, rng: np.random.Generator):
-    current, found = _lookup(spec.data, r.key)
-    if found and isinstance(current, list):
-        shape = np.array(current, dtype=object).shape      # entries may be expressions like "pi/6"
-        return rng.uniform(r.lo, r.hi, size=shape).tolist()
-    if r.key.startswith("initial.") and r.key.split(".")[1] in ("q", "dq"):
-        return rng.uniform(r.lo, r.hi, size=(spec.n, spec.dof)).tolist()
-    return float(rng.uniform(r.lo, r.hi))
+    shape = _shape(spec, r.key)
+    if shape is None:
+        return float(rng.uniform(r.lo, r.hi))
+    return rng.uniform(r.lo, r.hi, size=shape).tolist()
 
 
 def random_digraph(n: int, graph: RandomGraph, rng: np.random.Generator) -> list[list[float]]:
@@ -178,7 +244,7 @@ def random_digraph(n: int, graph: RandomGraph, rng: np.random.Generator) -> list
     edges: dict[tuple[int, int], float] = {}
     order = rng.permutation(np.arange(1, n + 1))
     placed = [0]
-    for i in order:
+    for i in order:     # each follower senses one agent already connected to the leader
         parent = int(rng.choice(placed))
         edges[(int(i), parent)] = float(rng.uniform(graph.weight_lo, graph.weight_hi))
         placed.append(int(i))
@@ -198,29 +264,40 @@ def random_digraph(n: int, graph: RandomGraph, rng: np.random.Generator) -> list
 def _summary_value(v):
     if isinstance(v, (int, float, str, bool)):
         return v
-    arr = np.asarray(v, dtype=float)
-    return float(np.linalg.norm(arr))
+    return float(np.linalg.norm(np.asarray(v, dtype=float)))
 
 
 def build_plan(spec: Spec, vary: Sequence[str] = (), samples: int = 0, seed: int = 0,
                randoms: Sequence[str] = (), graph: RandomGraph | None = None) -> Plan:
+    """The samples of a sweep: the Cartesian product of the ``vary`` axes, times ``samples`` random draws
+    per grid point (``randoms`` ranges and/or a random ``graph``; one seeded stream for the whole plan)."""
     axes = [parse_vary(v) for v in vary]
     rands = [parse_random(r) for r in randoms]
     seen = set()
     for k in [a.key for a in axes] + [r.key for r in rands]:
         if k in seen:
-            raise SpecError(f"'{k}' is varied twice", file="command line", key=k)
+            raise SpecError(f"'{k}' is varied twice", file=CLI, key=k)
         seen.add(k)
-    if samples < 0:
-        raise SpecError(f"--samples must be >= 0, got {samples}", file="command line", key="--samples")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise SpecError(f"--samples must be an integer >= 0, got {samples!r}", file=CLI, key="--samples")
     if (rands or graph) and samples == 0:
-        raise SpecError("random ranges or random graphs need --samples N", file="command line", key="--samples")
+        raise SpecError("random ranges or random graphs need --samples N", file=CLI, key="--samples")
     if not axes and samples == 0:
-        raise SpecError("nothing to sweep: give --vary KEY=LO:HI:N and/or --samples N", file="command line",
-                        key="--vary")
-    if graph is not None and spec.network.n < 1:
-        raise SpecError("random graphs need at least one follower", file="command line", key="--random-graph")
-    plan = Plan(axes=axes, randoms=rands, graph=graph, samples=samples, seed=seed)
+        raise SpecError("nothing to sweep: give --vary KEY=LO:HI:N and/or --samples N", file=CLI, key="--vary")
+    if graph is not None:
+        if "network" in seen or any(k.startswith("network.") for k in seen):
+            raise SpecError("--random-graph replaces the network: do not also vary network keys", file=CLI,
+                            key="--random-graph")
+        if not 0.0 <= graph.density <= 1.0:
+            raise SpecError(f"--random-graph DENSITY must be in [0, 1], got {graph.density}", file=CLI,
+                            key="--random-graph")
+        if not 0 < graph.weight_lo <= graph.weight_hi:
+            raise SpecError(f"random graph weights need 0 < lo <= hi, got {graph.weight_lo}, {graph.weight_hi}",
+                            file=CLI, key="--random-graph")
+        if spec.controller is not None and spec.controller.kind == "variable_gain" and not graph.undirected:
+            raise SpecError("variable_gain needs an undirected follower graph: add --undirected-graph", file=CLI,
+                            key="--random-graph")
+    plan = Plan(axes=axes, randoms=rands, graph=graph, samples=int(samples), seed=int(seed))
     validate_keys(spec, plan)
     grid = list(itertools.product(*[a.values for a in axes])) if axes else [()]
     rng = np.random.default_rng(seed)

@@ -1,120 +1,286 @@
-"""Run a sweep plan on dask.distributed: a LocalCluster sized to the machine, or a named scheduler.
+"""Run a sweep plan on dask.distributed: a LocalCluster sized to the machine, a named scheduler, or a
+Client the caller already has.
 
-The client is the only writer of the results table: each finished future appends its row once, so
-no sample is counted twice even when Dask recomputes a task; a sample whose worker was lost is
-resubmitted (Dask itself also reschedules the tasks of a lost worker). Rows already in the table are
-skipped, so an interrupted sweep resumes where it stopped.
+The client process is the only writer of the results table, and it writes a sample's row once, when
+its future finishes: no sample is counted twice however often Dask runs its task. Dask reschedules
+the tasks of a lost worker by itself until a task has been on ``allowed-failures`` (default 3) lost
+workers; then the future fails with KilledWorker and this loop resubmits the sample under a fresh key,
+``max_retries`` times, before it records the sample as ``error`` (which a resumed sweep runs again).
+Samples are submitted in a bounded window, so a huge plan does not flood the scheduler. Ctrl-C
+cancels what is in flight, keeps the rows so far and raises SweepInterrupted.
 """
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import os
+import signal
 import sys
+import threading
+import time
+import uuid
+from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from ..errors import RunError
+from ..errors import BuildError, RunError
 from ..spec import Spec
-from .plan import Plan
+from .plan import Plan, Sample
 from .store import ResultStore
 from .task import run_sample, spec_payload
 
-MAX_RESUBMITS = 3
+MAX_RETRIES = 3          # resubmissions of a sample whose future failed with KilledWorker
+MIN_WINDOW = 256         # samples in flight: at least this many, or 4 per worker thread
+
+
+@dataclass
+class Outcome:
+    """What one call of run_plan did."""
+
+    table: pd.DataFrame
+    out: Path
+    total: int               # samples in the plan
+    skipped: int             # already in the folder before this run
+    ran: int                 # rows recorded by this run
+    resubmitted: int         # KilledWorker resubmissions
+    elapsed_s: float
+    workers: int             # workers of the cluster when the run started
+    run: int                 # this folder's run number (1 for the first)
+    first_row_s: float | None = None     # when the first / last row of this run arrived (s after the start)
+    last_row_s: float | None = None
+
+    @property
+    def steady_rate(self) -> float | None:
+        """Samples per second between the first and the last row (cluster start-up and first builds excluded)."""
+        if self.first_row_s is None or self.last_row_s is None or self.last_row_s <= self.first_row_s:
+            return None
+        return (self.ran - 1) / (self.last_row_s - self.first_row_s)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM through the CLI) during a sweep; ``outcome`` has the rows so far."""
+
+    def __init__(self, outcome: Outcome, cause: BaseException | None = None):
+        super().__init__("sweep interrupted")
+        self.outcome = outcome
+        self.cause = cause       # the KeyboardInterrupt (or the CLI's SIGTERM subclass of it)
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None, workers: int | None):
-    import dask
+def _sigint_ignored():
+    """Start local worker processes with SIGINT ignored (inherited), so a Ctrl-C in the terminal reaches
+    only this process, which then shuts the cluster down cleanly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def available_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int | None, n_tasks: int, client=None):
+    """Yields a distributed.Client: ``client`` itself, one connected to ``scheduler``, or a LocalCluster's
+    (``workers`` processes with one thread each; default one per core, at most one per task)."""
+    if client is not None:
+        yield client
+        return
     from distributed import Client, LocalCluster
     if scheduler:
+        import dask
+        timeout = dask.config.get("distributed.comm.timeouts.connect")   # $DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT
         try:
-            client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as exc:
+            c = Client(scheduler, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
             raise RunError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
         try:
-            yield client
+            yield c
         finally:
-            client.close()
+            c.close()
         return
-    n = workers or max(1, os.cpu_count() or 1)
-    with dask.config.set({"distributed.worker.daemon": False}):
+    n = workers or max(1, min(available_cores(), n_tasks))
+    with _sigint_ignored():
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=40)
-    client = Client(cluster)
+    c = None
     try:
-        yield client
+        c = Client(cluster, set_as_default=False)
+        yield c
     finally:
-        client.close()
-        cluster.close()
+        with _sigint_ignored():     # a second Ctrl-C must not leave the cluster half closed
+            if c is not None:
+                c.close()
+            cluster.close()
 
 
 def _progress(total: int, initial: int, enabled: bool):
     if not enabled:
         return None
     from tqdm import tqdm
-    return tqdm(total=total, initial=initial, unit="sample", file=sys.stderr, dynamic_ncols=True,
-                desc="sweep")
+    return tqdm(total=total, initial=initial, unit="sample", file=sys.stderr, dynamic_ncols=True, desc="sweep",
+                mininterval=0.2 if sys.stderr.isatty() else 10.0)
+
+
+def check_options(spec: Spec, plan: Plan, options: dict) -> None:
+    """--method / --t-end must suit every structure of the plan (else every sample would be invalid)."""
+    from ..control import law_for_spec
+    from ..sim.simulate import settings_for
+    for struct in plan.structures():
+        s = spec.with_overrides(struct) if struct else spec
+        settings_for(s, law_for_spec(s), options.get("method"), options.get("t_end"))
+
+
+def prebuild(spec: Spec, plan: Plan, todo: list[Sample], codegen_dir: str | None) -> None:
+    """Build each structure the remaining samples need once, here, into the folder the workers use."""
+    from ..codegen import codegen
+    for struct in plan.structures(todo):
+        codegen(spec.with_overrides(struct) if struct else spec, out=codegen_dir)
+
+
+def _error_row(s: Sample, run: int, attempt: int, message: str) -> dict:
+    return {"id": s.id, "index": s.index, **s.values, "run": run, "attempt": attempt, "status": "error",
+            "converged": False, "message": message}
 
 
 def run_plan(spec: Spec, plan: Plan, out: Path, *, scheduler: str | None = None, workers: int | None = None,
-             options: dict | None = None, progress: bool = True, prebuild: bool = True) -> pd.DataFrame:
-    from distributed import as_completed
-    from distributed.scheduler import KilledWorker
+             client=None, options: dict | None = None, codegen_dir: str | os.PathLike | None = None,
+             progress: bool = True, prebuild_here: bool | None = None, max_retries: int = MAX_RETRIES) -> Outcome:
+    """Run the samples of ``plan`` not yet in ``out`` and return the whole table.
 
+    ``codegen_dir``: root of the builds on the workers; default the client's ($ELGEN_CODEGEN_DIR or
+    ./codegen_out, resolved here) for a local cluster, each worker's own with ``scheduler``/``client``.
+    ``prebuild_here``: compile in this process first (default: for a local cluster only)."""
+    from ..codegen import root_folder
+
+    t_start = time.perf_counter()
     options = dict(options or {})
-    store = ResultStore(out, plan, spec.name)
-    done = store.done_ids()
-    todo = [s for s in plan.points if s.id not in done]
-    if done:
-        print(f"sweep: {len(done)} of {len(plan.points)} samples already in {store.csv_path}; "
-              f"running the {len(todo)} missing", file=sys.stderr)
-    if not todo:
-        return store.finalize()
-    if prebuild:
-        from ..codegen import codegen
-        codegen(spec)   # once here, so local workers find the library in the shared cache
+    local = client is None and not scheduler
+    if codegen_dir is not None or local:
+        codegen_dir = str(root_folder(codegen_dir))
+    check_options(spec, plan, options)
+    identity = {"spec": spec.name, "base": spec_payload(spec)["digest"], "options": options}
+    with ResultStore(Path(out), plan, identity) as store:
+        done = store.done_ids()
+        todo = [s for s in plan.points if s.id not in done]
+        outcome = Outcome(table=None, out=store.out, total=len(plan.points), skipped=len(plan.points) - len(todo),
+                          ran=0, resubmitted=0, elapsed_s=0.0, workers=0, run=store.run)
+        if done and todo:
+            print(f"sweep: {outcome.skipped} of {outcome.total} samples already in {store.csv_path}; running the "
+                  f"{len(todo)} missing", file=sys.stderr)
+        elif done:
+            print(f"sweep: all {outcome.total} samples are already in {store.csv_path}", file=sys.stderr)
+        bar = None
+        try:
+            if todo and (prebuild_here if prebuild_here is not None else local):
+                prebuild(spec, plan, todo, codegen_dir)
+            if todo:
+                with dask_client(scheduler, workers, len(todo), client) as c:
+                    threads = c.nthreads()
+                    outcome.workers = len(threads)
+                    if not threads:
+                        print("sweep: the scheduler has no workers yet; the samples wait for them", file=sys.stderr)
+                    bar = _progress(outcome.total, outcome.skipped, progress)
+                    _drive(c, spec, todo, store, options, codegen_dir, max(MIN_WINDOW, 4 * sum(threads.values())),
+                           max_retries, bar, outcome, t_start)
+        except KeyboardInterrupt as exc:
+            outcome.table = store.finalize()
+            outcome.elapsed_s = time.perf_counter() - t_start
+            raise SweepInterrupted(outcome, exc) from None
+        except BaseException:               # a build or cluster failure: the rows so far stay usable
+            with contextlib.suppress(Exception):
+                store.finalize()
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        outcome.table = store.finalize()
+    outcome.elapsed_s = time.perf_counter() - t_start
+    return outcome
+
+
+def _drive(client, spec, todo, store, options, codegen_dir, window, max_retries, bar, outcome, t_start) -> None:
+    """Submit (windowed), collect in completion order, resubmit lost samples, append the rows."""
+    from distributed import KilledWorker, as_completed
+    from distributed.client import FutureCancelledError
     payload = spec_payload(spec)
-    tag = hashlib.sha1(json.dumps(plan.describe()["ids"]).encode()).hexdigest()[:8]
-    bar = _progress(len(plan.points), len(done), progress)
+    nonce = uuid.uuid4().hex[:8]      # fresh task keys per run: nothing is shared with an earlier client
+    queue = deque(todo)
+    inflight: dict[str, tuple[Sample, int, object]] = {}
+    attempts: dict[str, int] = {}
+
+    def submit(s: Sample):
+        a = attempts[s.id] = attempts.get(s.id, 0) + 1
+        sample = {"id": s.id, "index": s.index, "overrides": s.overrides, "values": s.values, "attempt": a,
+                  "run": store.run}
+        fut = client.submit(run_sample, payload, sample, options, codegen_dir, key=f"elgen-sweep-{s.id}-{nonce}-{a}",
+                            pure=False)
+        inflight[fut.key] = (s, a, fut)
+        return fut
+
+    first = [submit(queue.popleft()) for _ in range(min(window, len(queue)))]
+    ac = as_completed(first, loop=client.loop)
+
+    def resubmit(s: Sample) -> None:
+        ac.add(submit(s))
+
+    def fill() -> None:
+        while queue and len(inflight) < window:
+            ac.add(submit(queue.popleft()))
+
     try:
-        with dask_client(scheduler, workers) as client:
-            attempts: dict[str, int] = {}
-
-            def submit(s):
-                attempts[s.id] = attempts.get(s.id, 0) + 1
-                return client.submit(run_sample, payload, s.id, s.index, s.overrides, s.values, options,
-                                     key=f"elgen-sweep-{tag}-{s.id}-a{attempts[s.id]}", pure=False)
-
-            futures = {}
-            for s in todo:
-                futures[submit(s)] = s
-            ac = as_completed(list(futures))
-            written: set[str] = set()
-            for fut in ac:
-                s = futures.pop(fut)
+        for batch in ac.batches():
+            rows = []
+            for fut in batch:
+                s, a, _ = inflight.pop(fut.key)
                 try:
                     row = fut.result()
-                except KilledWorker:
-                    if attempts[s.id] <= MAX_RESUBMITS:
-                        nf = submit(s)
-                        futures[nf] = s
-                        ac.add(nf)
+                except KilledWorker as exc:
+                    if a <= max_retries:
+                        outcome.resubmitted += 1
+                        resubmit(s)
                         continue
-                    row = {"id": s.id, "index": s.index, **s.values, "status": "error", "converged": False,
-                           "error": f"worker lost {attempts[s.id]} times"}
-                except Exception as exc:   # recorded; one bad sample does not end a long sweep
-                    row = {"id": s.id, "index": s.index, **s.values, "status": "error", "converged": False,
-                           "error": f"{type(exc).__name__}: {exc}"}
-                if s.id in written:
+                    row = _error_row(s, store.run, a, f"the worker running it was lost {a} times ({exc}); "
+                                                      "a crash in the simulation?")
+                except FutureCancelledError as exc:
+                    if client.status != "running":
+                        raise RunError(f"lost the connection to the Dask scheduler ({exc}); the results so far "
+                                       f"are kept in {store.out}: rerun to finish") from None
+                    if a <= max_retries:
+                        outcome.resubmitted += 1
+                        resubmit(s)
+                        continue
+                    row = _error_row(s, store.run, a, f"cancelled by the scheduler: {exc}")
+                except BuildError:
+                    raise
+                except Exception as exc:   # a bug in elgen: recorded (and retried by a resumed sweep)
+                    row = _error_row(s, store.run, a, f"{type(exc).__name__}: {exc}")
+                finally:
+                    fut.release()
+                if row.get("status") == "interrupted":   # a worker stopped mid-run: not a result
                     continue
-                store.append(row)
-                written.add(s.id)
-                if bar is not None:
-                    bar.update(1)
-    finally:
-        if bar is not None:
-            bar.close()
-    return store.finalize()
+                rows.append(row)
+            store.append(rows)
+            if rows:
+                now = time.perf_counter() - t_start
+                if outcome.first_row_s is None:
+                    outcome.first_row_s = now
+                outcome.last_row_s = now
+            outcome.ran += len(rows)
+            if bar is not None:
+                bar.update(len(rows))
+            fill()
+    except BaseException:
+        with contextlib.suppress(Exception):    # stop what is in flight; the caller closes the client
+            ac.clear()
+            client.cancel([f for _, _, f in inflight.values()])
+        raise
