@@ -17,6 +17,9 @@ test-slow:  ## long-running tests only
 bench:  ## speed of the compiled simulator (DESIGN.md §3): table + bench_out/bench.json; not part of make test
 	$(PYTHON) -m elgen.sim.bench --out bench_out
 
+paper:  ## reproduce the paper: paper_report/ (report.md, report.json, figures/, runs/); about half a minute
+	$(PYTHON) -m elgen paper --out paper_report
+
 test-all:
 	$(PYTEST) -q -n $(JOBS)
 

@@ -13,7 +13,7 @@ import traceback
 from .._version import __version__
 from ..errors import ElgenError
 
-COMMANDS = ["check", "design", "codegen", "simulate", "sweep"]
+COMMANDS = ["check", "design", "codegen", "simulate", "sweep", "paper"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,37 @@
+"""When a run reaches leader-follower consensus (Definition def:1): the first sample time from which
+max_i ‖q_i − q_0‖ and max_i ‖q̇_i‖ both stay below a tolerance until the end of the run."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def consensus_errors(q: np.ndarray, dq: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max_i ‖q_i(t) − q_0‖ and max_i ‖q̇_i(t)‖ at each sample; q, dq (N, n, p), q0 (p,)."""
+    return np.linalg.norm(q - q0, axis=2).max(axis=1), np.linalg.norm(dq, axis=2).max(axis=1)
+
+
+def consensus_time(t: np.ndarray, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, tol: float) -> float | None:
+    """First sample time t_c with both errors < tol at every sample t ≥ t_c; None if the last sample is not
+    inside (the run has not reached consensus)."""
+    pos, vel = consensus_errors(q, dq, q0)
+    inside = (pos < tol) & (vel < tol)
+    if len(t) == 0 or not inside[-1]:
+        return None
+    outside = np.nonzero(~inside)[0]
+    return float(t[0] if len(outside) == 0 else t[outside[-1] + 1])
+
+
+def errors_at(t: np.ndarray, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, at: float) -> tuple[float, float]:
+    """The two errors at the sample nearest ``at``."""
+    k = int(np.argmin(np.abs(t - at)))
+    pos, vel = consensus_errors(q[k:k + 1], dq[k:k + 1], q0)
+    return float(pos[0]), float(vel[0])
+
+
+def run_consensus(res) -> dict:
+    """Consensus figures of a SimResult at its own tolerance (``[simulation] consensus_tol``)."""
+    tol = float(res.summary["consensus_tol"])
+    tc = consensus_time(res.t, res.q, res.dq, res.q0, tol)
+    pos, vel = consensus_errors(res.q, res.dq, res.q0)
+    return {"tol": tol, "time": tc, "t_final": float(res.t[-1]), "status": res.status,
+            "final_position_error": float(pos[-1]), "final_velocity": float(vel[-1])}
