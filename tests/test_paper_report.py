@@ -172,6 +172,22 @@ def test_gain_design_section(report):
     assert "do **not** lie in the certified set" in md
 
 
+def test_verification_section_matches_elgen_verify(report):
+    out, data, md, _ = report
+    ver = data["verification"]
+    assert set(ver) == {"one_link_state_rk4", "one_link_time_rk4", "one_link_mixed_rk4", "sim1", "sim2", "sim3"}
+    assert ver["sim1"]["ok"] and ver["sim3"]["ok"] and not ver["sim2"]["ok"]
+    direct = elgen.verify(out / ver["sim2"]["run"], search=False).to_dict()
+    along = [c for c in ver["sim2"]["claims"] if c["where"] == "trajectory"]
+    assert [(c["claim"], c["holds"], c["margin"]) for c in along] == \
+        [(c["claim"], c["holds"], c["margin"]) for c in direct["claims"]]
+    assert not next(c for c in along if c["claim"] == "v_positive_definite")["holds"]
+    assert (out / ver["sim2"]["plots"][0]).is_file()
+    assert "**sim2** (constant_gain / mixed trigger" in md and "**fails**: v_positive_definite" in md
+    f = next(x for x in data["differences"] if x["topic"] == "sim2: proof's claims")
+    assert ["v_positive_definite", "trajectory"] in f["numbers"]["failing"]
+
+
 def test_differences_are_computed_from_the_numbers(report):
     _, data, md, _ = report
     f = {x["topic"]: x for x in data["differences"]}

@@ -30,6 +30,7 @@ from .markdown import write_markdown
 from .published import TRIGGERS, load_published
 from .sensitivity import sensitivity_experiments, sensitivity_table
 from .tables import gain_table, methods_table, paper_table, sensitivity_tables, simulations_table
+from .verification import verification
 
 PUBLISHED_FILE = "published.toml"
 REPORT_FILES = ("report.md", "report.json")
@@ -166,6 +167,10 @@ def _build(tmp: Path, published, specs_dir: Path, quick: bool, codegen_dir, say,
         gd = {"error": f"{type(exc).__name__}: {exc}"}
         failures.append({"key": "gain_design", "error": gd["error"]})
 
+    say("verification (elgen verify)")
+    ver = verification(outcomes, tmp)
+    failures += [{"key": f"verify {k}", "error": v["error"]} for k, v in ver.items() if "error" in v]
+
     sens = sensitivity_table(outcomes, specs_dir)
     data = {
         "elgen_version": __version__, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command,
@@ -174,6 +179,7 @@ def _build(tmp: Path, published, specs_dir: Path, quick: bool, codegen_dir, say,
         if specs_dir == default_specs_dir() else str(specs_dir / PUBLISHED_FILE),
         "published": published.to_dict(), "failures": failures,
         "section_3b": s3, "simulations": sims, "sensitivity": sens, "gain_design": gd,
+        "verification": ver,
         "chosen": {f.name: chosen(f) for f in sorted(specs_dir.glob("*.toml")) if f.name != PUBLISHED_FILE},
         "experiments": {k: o.to_dict() for k, o in outcomes.items()},
     }

@@ -223,6 +223,7 @@ def _simulation_findings(data: dict) -> list[dict]:
         if not s:
             continue
         pos = s["final"]["max_position_error"]
+        dmin = min((x for x in s["events"]["min_inter_event_time"] if x is not None), default=None)
         text = f"At t = {s['t_final']:g} s the followers are still up to {pos:.2g} rad from the leader"
         if long and long.get("time") is not None:
             text += (f"; max‖q_i − q_0‖ and max‖q̇_i‖ stay below {long['tol']:g} from t = {long['time']:.4g} s "
@@ -231,6 +232,10 @@ def _simulation_findings(data: dict) -> list[dict]:
             text += f"; consensus to {long['tol']:g} is not reached within the {long['t_final']:g} s run."
         else:
             text += "."
+        if dmin is not None and s.get("step"):
+            text += (f" Smallest inter-event time {dmin:.3g} s = {dmin / s['step']:.3g} h"
+                     + (" (events at consecutive or near-consecutive steps: dense triggering)."
+                        if dmin <= 2 * s["step"] * (1 + 1e-9) else "."))
         out.append(_finding(f"{name}: convergence", "figures only (their image files are not in the LaTeX source)",
                             f"{s['events']['total']} events in {s['t_final']:g} s", text, position_error=pos,
                             consensus_time=(long or {}).get("time")))
@@ -261,7 +266,28 @@ def _gain_findings(data: dict) -> list[dict]:
                      text, ratio_mu_min=g["ratio_mu_min"], ratio_mu6=g["ratio_mu6"])]
 
 
+def _verification_findings(data: dict) -> list[dict]:
+    out = []
+    for key, rep in (data.get("verification") or {}).items():
+        bad = [c for c in rep.get("claims", []) if not c["holds"] and not c["informational"]]
+        if "error" in rep or not bad:
+            continue
+        parts = []
+        for c in bad:
+            at = f", worst at t = {c['at']:.4g} s" if isinstance(c["at"], (int, float)) else ""
+            where = "along the run" if c["where"] == "trajectory" else "in state space"
+            parts.append(f"{c['title']} (eq. {c['label']}) fails {where} (relative margin {c['margin']:.3g}{at})")
+        long = (data["simulations"].get(key) or {}).get("long") or {}
+        tail = (f"the run converges all the same (consensus at t = {long['time']:.4g} s), but the proof's argument "
+                "does not cover it with these gains." if long.get("time") is not None else
+                "the proof's argument does not cover this run with these gains.")
+        out.append(_finding(f"{key}: proof's claims", "the theorem's argument covers the run",
+                            f"{len(bad)} claim check(s) fail", "; ".join(parts) + ": " + tail,
+                            failing=[[c["claim"], c["where"]] for c in bad]))
+    return out
+
+
 def differences(data: dict) -> list[dict]:
     """Every finding, in the order of the report's sections."""
     return (_events_findings(data) + _delta_findings(data) + _t_delta_findings(data) + _method_findings(data)
-            + _simulation_findings(data) + _gain_findings(data))
+            + _simulation_findings(data) + _gain_findings(data) + _verification_findings(data))

@@ -174,8 +174,37 @@ def section_gains(data, tables) -> str:
     return "\n".join(lines)
 
 
+def section_verification(data, tables) -> str:
+    ver = data.get("verification")
+    if not ver:
+        return ""
+    lines = ["## 6. Verification: the proofs' claims on these runs (elgen verify)", "",
+             "`elgen.verify` (docs/verification.md) on each run: every claim of the controller's stability proof "
+             "evaluated along the trajectory and, by a multi-start search for counterexamples, in state space. "
+             "The margin is the worst relative margin (negative: violated); informational rows are forms as "
+             "printed in the paper, reported but not required.", ""]
+    for key, rep in ver.items():
+        if "error" in rep:
+            lines += [f"**{key}**: verify failed: {rep['error']}", ""]
+            continue
+        bad = [c for c in rep["claims"] if not c["holds"] and not c["informational"]]
+        verdict = "every claim holds" if rep["ok"] else "**fails**: " + ", ".join(
+            f"{c['claim']} ({c['where']})" for c in bad)
+        lines += [f"**{key}** ({rep['controller']} / {rep['trigger']} trigger, run `{rep['run']}`): {verdict}.", "",
+                  "| claim | label | where | holds | worst margin | at | note |", "|---|---|---|---|---|---|---|"]
+        for c in rep["claims"]:
+            at = c["at"]
+            at = f"t = {at:.4g} s" if isinstance(at, (int, float)) else ("a state (report.json)" if at else "–")
+            holds = "yes" if c["holds"] else ("no (informational)" if c["informational"] else "**NO**")
+            lines.append(f"| {_cell(c['title'])} | {c['label']} | {c['where']} | {holds} | {fmt(c['margin'])} | "
+                         f"{at} | {_cell(c['note'])} |")
+        lines.append("")
+        lines += [_figure(p, f"{key}: V, dV/dt and their claimed bounds") for p in rep["plots"]]
+    return "\n".join(lines)
+
+
 def section_differences(data, tables) -> str:
-    lines = ["## 6. Differences from the published numbers, and their likely causes", "",
+    lines = ["## 7. Differences from the published numbers, and their likely causes", "",
              "| topic | paper | elgen | finding |", "|---|---|---|---|"]
     for f in data["differences"]:
         lines.append(f"| {_cell(f['topic'])} | {_cell(f['paper'])} | {_cell(f['elgen'])} | {_cell(f['finding'])} |")
@@ -197,7 +226,7 @@ def section_reproduce(data, tables) -> str:
 
 
 SECTIONS = (header, section_3b, section_dopri5, section_sensitivity, section_simulations, section_gains,
-            section_differences, section_reproduce)
+            section_verification, section_differences, section_reproduce)
 
 
 def write_markdown(data: dict, tables: dict) -> str:
