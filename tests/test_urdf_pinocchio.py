@@ -88,6 +88,22 @@ def test_M_C_g_match_pinocchio(case):
     assert all(v <= TOL for v in worst.values()), worst
 
 
+def test_newton_euler_bias_and_forward_dynamics_match_pinocchio(case):
+    """The simulator's q̈ uses the Newton-Euler bias C q̇ + g (not the Christoffel C): it equals
+    Pinocchio's nonLinearEffects, and q̈ = M⁻¹(τ − C q̇ − g) equals Pinocchio's ABA."""
+    name, spec, model, ref = case
+    data = ref.createData()
+    rng = np.random.default_rng(6)
+    worst = {"bias": 0.0, "qddot": 0.0}
+    for q, dq, tau, _ in _states(model, rng):
+        qp = pin_q(ref, q)
+        bias = np.array(model.f_bias(q, dq, model.param_values)).ravel()
+        worst["bias"] = max(worst["bias"], rel(bias, pin.nonLinearEffects(ref, data, qp, dq)))
+        qdd = np.array(model.f_qddot(q, dq, tau, model.param_values)).ravel()
+        worst["qddot"] = max(worst["qddot"], rel(qdd, pin.aba(ref, data, qp, dq, tau)))
+    assert all(v <= TOL for v in worst.values()), worst
+
+
 def test_standard_regressor_matches_pinocchio(case):
     """Y_std(q, q̇, x = q̈, y = q̇) is computeJointTorqueRegressor (same [m, mc, I] order, joint frames);
     armature columns, which Pinocchio's regressor leaves out, are diag(q̈)."""

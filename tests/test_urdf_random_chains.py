@@ -66,3 +66,5 @@ def test_random_chain_matches_pinocchio(tmp_path, case, gravity, seed):
         assert np.abs(m.g(q) - gp).max() <= 1e-9 * max(1.0, np.abs(gp).max())
         h = Mp @ x + Cp @ y + gp
         assert np.abs(m.Y(q, dq, x, y) @ m.theta - h).max() <= 1e-9 * max(1.0, np.abs(h).max())
+        b = Cp @ dq + gp                                                # Newton-Euler bias of the simulator
+        assert np.abs(np.array(m.f_bias(q, dq, m.param_values)).ravel() - b).max() <= 1e-9 * max(1.0, np.abs(b).max())

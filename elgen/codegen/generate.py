@@ -12,8 +12,7 @@ AGENT_SOURCE = "elgen_agent"       # elgen_agent.c / elgen_agent.h
 def model_functions(agent) -> list[ca.Function]:
     """The agent model as C-callable functions (eq. el_dynamics_1, property P6)."""
     q, dq, x, y, par = agent.q_sx, agent.dq_sx, agent.x_sx, agent.y_sx, agent.p_sx
-    tau = ca.SX.sym("tau", agent.dof)
-    qddot = ca.solve(agent.M_sx, tau - ca.mtimes(agent.C_sx, dq) - agent.g_sx)   # eq. el_dynamics_1
+    tau, qddot = agent.tau_sx, agent.qddot_sx          # eq. el_dynamics_1 solved for q̈
     return [
         ca.Function("elgen_M", [q, par], [agent.M_sx], ["q", "par"], ["M"]),
         ca.Function("elgen_C", [q, dq, par], [agent.C_sx], ["q", "dq", "par"], ["C"]),

@@ -109,7 +109,7 @@ class Symbols:
         self.w = ca.SX.sym("w", nw)
 
     def model(self, name: str, *args):
-        """Evaluate an AgentModel function (M, C, g, Y, theta) on these symbols."""
+        """Evaluate an AgentModel function (M, C, g, Y, theta, qddot) on these symbols."""
         f = getattr(self.agent, f"f_{name}")
         return f(*args)
 
@@ -124,7 +124,7 @@ class Symbols:
 
     def qddot(self, tau):
         # eq. el_dynamics_1 solved for q̈: M(q) q̈ = τ − C(q, q̇) q̇ − g(q)
-        return ca.solve(self.M(), tau - ca.mtimes(self.C(), self.dq) - self.g())
+        return self.model("qddot", self.q, self.dq, tau, self.par)
 
     def function(self, name: str, inputs: list[str], outputs: dict) -> ca.Function:
         return ca.Function(name, [getattr(self, s) for s in inputs], list(outputs.values()),

@@ -36,7 +36,9 @@ class AgentModel:
                  theta_text: Sequence[str] | None = None, theta_source: str = "declared",
                  range_q: np.ndarray | None = None, range_dq: np.ndarray | None = None,
                  range_default: bool = True, bounds_declared: dict | None = None,
-                 symbolic: SymbolicModel | None = None, description: str = ""):
+                 symbolic: SymbolicModel | None = None, description: str = "", bias: ca.SX | None = None):
+        """``bias``: an expression for C(q, q̇) q̇ + g(q) cheaper than the product (e.g. Newton-Euler);
+        it must equal the product, and is used only for the forward dynamics."""
         self.name = name
         self.description = description
         self.coordinates = tuple(coordinates)
@@ -58,6 +60,17 @@ class AgentModel:
         self.f_g = ca.Function("g", [q, p], [g], ["q", "p"], ["g"])
         self.f_Y = ca.Function("Y", [q, dq, x, y], [Y], ["q", "dq", "x", "y"], ["Y"])
         self.f_theta = ca.Function("theta", [p], [theta], ["p"], ["theta"])
+        self.bias_sx = ca.mtimes(C, dq) + g if bias is None else bias
+        self.tau_sx = ca.SX.sym("tau", len(self.coordinates))
+        rhs = self.tau_sx - self.bias_sx
+        if len(self.coordinates) <= 2:   # eq. el_dynamics_1 for q̈; 2 x 2: CasADi's solve is the cheaper
+            self.qddot_sx = ca.solve(M, rhs)
+        else:                            # M symmetric positive definite (P1): LDLᵀ, no pivoting needed
+            D, LT, perm = ca.ldl(M)
+            self.qddot_sx = ca.ldl_solve(rhs, D, LT, perm)
+        self.f_bias = ca.Function("bias", [q, dq, p], [self.bias_sx], ["q", "dq", "p"], ["bias"])
+        self.f_qddot = ca.Function("qddot", [q, dq, self.tau_sx, p], [self.qddot_sx], ["q", "dq", "tau", "p"],
+                                   ["qddot"])
         self.f_h = ca.Function("h", [q, dq, x, y, p], [ca.mtimes(M, x) + ca.mtimes(C, y) + g],
                                ["q", "dq", "x", "y", "p"], ["h"])
 

@@ -8,6 +8,9 @@ frame (see chain.py) the energies are linear in π:
     T_k = ½ m v·v + (m c)·(v × ω) + ½ ωᵀ I_o ω,      P_k = g0 e_zᵀ (m p_k + R_k (m c))
 (gravity g0 along −z of the base frame). Then M = ∂²T/∂q̇², g = ∂P/∂q and C from the Christoffel
 symbols, C = ½ (Ṁ + ∂(M q̇)/∂q − ∂(M q̇)/∂qᵀ), so Ṁ − 2C is skew-symmetric by construction (P4).
+
+For simulation the bias C q̇ + g comes from the recursive Newton-Euler algorithm (Featherstone ch. 5,
+q̈ = 0, base acceleration g0 e_z): O(n) operations instead of the O(n³) of C times q̇.
 """
 from __future__ import annotations
 
@@ -64,6 +67,7 @@ class ChainDynamics:
     C: ca.SX
     g: ca.SX
     Y_std: ca.SX     # ∂(M x + C y + g)/∂π: states only
+    bias: ca.SX      # C(q, q̇) q̇ + g(q) by Newton-Euler (same function, far fewer operations)
 
 
 def chain_dynamics(chain: SerialChain, gravity: float, armature: bool = False) -> ChainDynamics:
@@ -78,12 +82,7 @@ def chain_dynamics(chain: SerialChain, gravity: float, armature: bool = False) -
     T = P = ca.SX(0)
     for k, b in enumerate(chain.bodies):
         a = ca.DM(_snap(b.axis))
-        if b.kind == "revolute":
-            R = ca.mtimes(_dm(b.R0), axis_rotation(b.axis, q[k]))
-            p = ca.DM(b.p0)
-        else:
-            R = _dm(b.R0)
-            p = ca.DM(b.p0) + ca.mtimes(_dm(b.R0), a) * q[k]
+        R, p = _joint_transform(b, q[k])
         Rt = R.T
         w_new = ca.mtimes(Rt, w)
         v_new = ca.mtimes(Rt, v + ca.cross(w, p))
@@ -106,7 +105,48 @@ def chain_dynamics(chain: SerialChain, gravity: float, armature: bool = False) -
     C = 0.5 * (ca.jtimes(M, q, dq) + J - J.T)                 # Christoffel symbols of the first kind
     h = ca.mtimes(M, x) + ca.mtimes(C, y) + g                  # P6 left-hand side
     Y_std = ca.jacobian(h, pi)
-    return ChainDynamics(q=q, dq=dq, x=x, y=y, pi=pi, T=T, P=P, M=M, C=C, g=g, Y_std=Y_std)
+    bias = newton_euler_bias(chain, gravity, q, dq, pi)
+    return ChainDynamics(q=q, dq=dq, x=x, y=y, pi=pi, T=T, P=P, M=M, C=C, g=g, Y_std=Y_std, bias=bias)
+
+
+def _joint_transform(b, qk: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(R, p): pose of body b's frame in its parent's frame at joint position qk."""
+    if b.kind == "revolute":
+        return ca.mtimes(_dm(b.R0), axis_rotation(b.axis, qk)), ca.SX(ca.DM(b.p0))
+    return ca.SX(_dm(b.R0)), ca.DM(b.p0) + ca.mtimes(_dm(b.R0), ca.DM(_snap(b.axis))) * qk
+
+
+def newton_euler_bias(chain: SerialChain, gravity: float, q: ca.SX, dq: ca.SX, pi: ca.SX) -> ca.SX:
+    """C(q, q̇) q̇ + g(q): inverse dynamics at q̈ = 0 with the base accelerating at g0 e_z (gravity's
+    pull along −z). Body frames; forces about each frame's origin with m c and I_o of chain.py.
+    Armature adds only a q̈ to the torques, so it does not enter."""
+    w, dw, dv = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX(ca.DM([0.0, 0.0, gravity]))
+    frames = []
+    for k, b in enumerate(chain.bodies):
+        a = ca.DM(_snap(b.axis))
+        R, p = _joint_transform(b, q[k])
+        Rt = R.T
+        dv_new = ca.mtimes(Rt, dv + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))   # origin acceleration
+        w_new, dw_new = ca.mtimes(Rt, w), ca.mtimes(Rt, dw)
+        if b.kind == "revolute":
+            dw_new = dw_new + ca.cross(w_new, a * dq[k])
+            w_new = w_new + a * dq[k]
+        else:
+            dv_new = dv_new + 2 * ca.cross(w_new, a * dq[k])                          # Coriolis of the slide
+        w, dw, dv = w_new, dw_new, dv_new
+        m, mc, I = _params(pi[10 * k:10 * k + 10])
+        f = m * dv + ca.cross(dw, mc) + ca.cross(w, ca.cross(w, mc))                 # Newton about the origin
+        n = ca.mtimes(I, dw) + ca.cross(w, ca.mtimes(I, w)) + ca.cross(mc, dv)        # Euler about the origin
+        frames.append((R, p, a, b.kind, f, n))
+    tau = [None] * len(frames)
+    f_out, n_out = ca.SX.zeros(3), ca.SX.zeros(3)          # force and moment from the child, parent frame
+    for k in reversed(range(len(frames))):
+        R, p, a, kind, f, n = frames[k]
+        f, n = f + f_out, n + n_out
+        tau[k] = ca.dot(a, n if kind == "revolute" else f)
+        f_out = ca.mtimes(R, f)
+        n_out = ca.mtimes(R, n) + ca.cross(p, f_out)
+    return ca.vertcat(*tau)
 
 
 def _params(p: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:

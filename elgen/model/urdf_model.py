@@ -54,4 +54,4 @@ def build_urdf_agent(spec: UrdfAgentSpec) -> AgentModel:
                       Y=Y, theta=theta, theta_names=[f"th{i + 1}" for i in range(len(kept))],
                       theta_text=theta_text(base.K, spec.parameter_names), theta_source="derived",
                       range_q=spec.range_q, range_dq=spec.range_dq, range_default=spec.range_default,
-                      bounds_declared=spec.bounds, symbolic=None, description=spec.description)
+                      bounds_declared=spec.bounds, symbolic=None, description=spec.description, bias=d.bias)

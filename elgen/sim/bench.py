@@ -6,7 +6,9 @@ Measures, in one process:
      the ratio to the compiled driver's time per step;
   3. cost per agent-step for n = 10, 100, 1 000, 10 000 followers on sparse random digraphs with a
      spanning tree from the leader (constant-gain controller, mixed trigger, rk4);
-  4. cold (compile) and cached build time.
+  4. cold (compile) and cached build time;
+  5. a URDF agent (five UR5e arms, specs/examples/ur5e_constant_gain.toml): operations and evaluation
+     time of q̈ with the Newton-Euler bias against the Christoffel product C(q, q̇) q̇ + g, and the 30 s run.
 Prints a table and writes JSON. Targets: (1) well under 1 s, (2) >= 100x, (3) flat within 1.5x from
 n = 100 to n = 10 000, (4) cached well under 1 s, cold a few seconds.
 """
@@ -116,6 +118,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
                         "per_edge_agent_step_ns": wall / (nsteps * (n + spec.network.n_edges)) * 1e9,
                         "events": r.summary["events"]["total"], "status": r.status})
     results["scaling"] = scaling
+    results["urdf"] = urdf_forward_dynamics(repeat)
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
     results["targets"] = {
@@ -128,6 +131,28 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
     return results
+
+
+def urdf_forward_dynamics(repeat: int, n_states: int = 20000) -> dict:
+    """q̈ of a 6-DOF URDF agent two ways, evaluated by CasADi's virtual machine on the same states."""
+    import casadi as ca
+    import elgen
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / "ur5e_constant_gain.toml")
+    a = spec.agent
+    christoffel = ca.solve(a.M_sx, a.tau_sx - ca.mtimes(a.C_sx, a.dq_sx) - a.g_sx)   # eq. el_dynamics_1
+    f_old = ca.Function("qddot_christoffel", [a.q_sx, a.dq_sx, a.tau_sx, a.p_sx], [christoffel])
+    rng = np.random.default_rng(0)
+    args = [rng.uniform(-np.pi, np.pi, (a.dof, n_states)), rng.standard_normal((a.dof, n_states)),
+            rng.standard_normal((a.dof, n_states)), np.tile(a.param_values[:, None], (1, n_states))]
+    m_new, m_old = a.f_qddot.map(n_states), f_old.map(n_states)
+    t_new, _ = best_of(lambda: m_new(*args), repeat)
+    t_old, _ = best_of(lambda: m_old(*args), repeat)
+    diff = float(np.abs(np.array(m_new(*args)) - np.array(m_old(*args))).max())
+    res = elgen.simulate(spec)
+    return {"dof": a.dof, "ops_newton_euler": a.f_qddot.n_instructions(), "ops_christoffel": f_old.n_instructions(),
+            "eval_us_newton_euler": t_new / n_states * 1e6, "eval_us_christoffel": t_old / n_states * 1e6,
+            "speedup": t_old / t_new, "max_abs_difference": diff, "ur5e_30s_wall_s": res.summary["wall_time_s"],
+            "ur5e_steps": res.summary["steps"], "ur5e_events": res.summary["events"]["total"]}
 
 
 def print_table(r: dict) -> None:
@@ -148,6 +173,11 @@ def print_table(r: dict) -> None:
              f"{s['per_edge_agent_step_ns']:.1f}", s["events"], s["status"]] for s in r["scaling"]]
     print(tabulate(rows, headers=["n", "|E|", "steps", "wall (s)", "ns / agent-step", "ns / (n+|E|)-step",
                                   "events", "status"], tablefmt="simple"))
+    u = r["urdf"]
+    print(f"\nURDF agent ({u['dof']} DOF, UR5e): q̈ with the Newton-Euler bias {u['ops_newton_euler']} operations, "
+          f"{u['eval_us_newton_euler']:.2f} us; with the Christoffel product {u['ops_christoffel']} operations, "
+          f"{u['eval_us_christoffel']:.2f} us: {u['speedup']:.1f}x faster (max |difference| {u['max_abs_difference']:.1e}); "
+          f"five arms, 30 s rk4 ({u['ur5e_steps']} steps): {u['ur5e_30s_wall_s']:.2f} s")
     t = r["targets"]
     print(f"\nflatness n = 100 .. 10 000: max/min = {t['flatness_ratio']:.2f} (target <= 1.5)")
     print("targets: " + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t.items() if isinstance(v, bool)))
