@@ -1,6 +1,8 @@
 """Sweep plans: grids, random draws, random digraphs, stable ids, the results store, bad --vary input."""
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -92,6 +94,10 @@ def test_random_graph_samples_are_valid_specs(spec):
     (["--vary", "controller.mu=1:2:3", "--workers", "0"], "--workers", ">= 1"),
     (["--vary", "controller.mu=1:2:3", "--undirected-graph"], "--undirected-graph", "--random-graph"),
     ([], "--vary", "nothing to sweep"),
+    (["--vary", "trigger.beta1=[0.1,,0.2]"], "trigger.beta1", "empty item"),
+    (["--random", "controller.mu=1:2", "--samples", "2", "--seed", "-1"], "--seed", ">= 0"),
+    (["--samples", "3"], "--samples", "identical copies"),
+    (["--vary", "controller.mu=1:2:3", "--scheduler", "notanaddress"], "--scheduler", "tcp://HOST:PORT"),
     (["--vary", "controller.mu=1:2:2", "--vary", "controller.mu=3:4:2"], "controller.mu", "twice"),
 ])
 def test_bad_vary_exit_2_names_the_key(tmp_path, capsys, args, key, fragment):
@@ -179,3 +185,75 @@ def test_api_bad_input_raises_spec_error(tmp_path):
     with pytest.raises(SpecError, match="t_end"):
         elgen.sweep(SIM2, vary=["controller.mu=1:2:2"], t_end=-1, out=tmp_path)
     assert not (tmp_path / "results.csv").exists()
+
+
+def test_integer_keys_and_expressions_in_grids(spec):
+    """Integer keys stay integers (as with --set), so they can be swept; a constant expression is a
+    legal spec value and its table column holds the number."""
+    assert parse_vary("simulation.zeno_events=5:10:2").values == (5, 10)
+    assert parse_vary("simulation.zeno_events=[5, 10]").values == (5, 10)
+    assert parse_vary("controller.mu=1:2:3").values == (1.0, 1.5, 2.0)
+    plan = build_plan(spec, ["simulation.zeno_events=[5, 10]", "trigger.beta1=[0.5, pi/6]"])
+    assert len(plan.points) == 4
+    assert sorted({p.values["trigger.beta1"] for p in plan.points}) == [0.5, pytest.approx(np.pi / 6)]
+    assert {p.overrides["trigger.beta1"] for p in plan.points} == {0.5, "pi/6"}
+    assert parse_vary("trigger.kind=[mixed, time]").values == ("mixed", "time")
+    assert parse_vary('trigger.kind=["mixed", "time"]').values == ("mixed", "time")
+
+
+def test_mixed_value_types_give_one_column_type(tmp_path, spec):
+    """[0.5, mixed]-like columns (numbers beside words) are stored as text, so Parquet can hold them."""
+    from elgen.sweep.store import rows_to_frame
+    plan = build_plan(spec, ["trigger.beta1=[0.1, 0.2]"])
+    with ResultStore(tmp_path, plan, IDENTITY) as st:
+        rows = [_row(p) for p in plan.points]
+        rows[1]["trigger.beta1"] = "abc"
+        df = rows_to_frame([{k: str(v) for k, v in r.items()} for r in rows], st.columns)
+        assert df["trigger.beta1"].tolist() == ["0.1", "abc"]
+        df.to_parquet(tmp_path / "t.parquet")
+
+
+def test_digest_ignores_how_the_spec_path_is_spelled(monkeypatch):
+    from elgen.sweep.task import spec_payload
+    monkeypatch.chdir(PAPER.parent.parent)
+    rel = elgen.load_spec("specs/paper/sim2_directed.toml")
+    absolute = elgen.load_spec(SIM2.resolve())
+    assert spec_payload(rel)["digest"] == spec_payload(absolute)["digest"]
+    assert spec_payload(rel)["digest"] != spec_payload(absolute.with_overrides({"controller.mu": 5.0}))["digest"]
+
+
+class _Future:
+    def __init__(self, key, result=None, exc=None):
+        self.key, self._result, self._exc = key, result, exc
+
+    def result(self):
+        if self._exc is not None:
+            raise self._exc
+        return self._result
+
+    def release(self):
+        pass
+
+
+def test_lost_or_stopped_samples_are_resubmitted_then_recorded(spec):
+    """A sample whose worker was lost (KilledWorker) or stopped mid-run (status 'interrupted') is run
+    again up to max_retries times, then recorded as 'error' (which a resumed sweep retries)."""
+    from distributed import KilledWorker
+    from elgen.sweep.runner import Outcome, _collect
+    plan = build_plan(spec, ["controller.mu=[3]"])
+    s = plan.points[0]
+
+    class Store:
+        run, out = 1, "x"
+
+    for make in (lambda: _Future("k", exc=KilledWorker("t", SimpleNamespace(address="tcp://w"), 0)),
+                 lambda: _Future("k", result={"id": s.id, "status": "interrupted"})):
+        outcome = Outcome(table=None, out=None, total=1, skipped=0, ran=0, resubmitted=0, elapsed_s=0, workers=1, run=1)
+        again = []
+        for attempt in (1, 2, 3):
+            row = _collect(make(), {"k": (s, attempt, None)}, None, Store, 2, outcome, again.append)
+            assert (row is None) == (attempt <= 2)
+        assert again == [s, s] and outcome.resubmitted == 2
+        assert row["status"] == "error" and row["id"] == s.id and row["attempt"] == 3
+    ok = {"id": s.id, "status": "ok"}
+    assert _collect(_Future("k", result=ok), {"k": (s, 1, None)}, None, Store, 2, outcome, again.append) is ok

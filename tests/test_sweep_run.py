@@ -184,3 +184,12 @@ def test_invalid_sample_is_recorded_not_fatal(sim2):
     row = run_sample(spec_payload(sim2), {"id": "x", "index": 0, "values": {}, "run": 1, "attempt": 1,
                                           "overrides": {"controller.mu": -2.0}}, {"t_end": 0.1})
     assert row["status"] == "invalid" and "controller.mu" in row["message"] and not row["converged"]
+
+
+def test_constant_expression_values_sweep_end_to_end(client, sim2, tmp_path):
+    """`--vary trigger.beta1=[0.5, pi/6]`: both are legal spec values; the table holds their numbers and
+    the run equals a direct one with the same value."""
+    df = elgen.sweep(sim2, vary=["trigger.beta1=[0.5, pi/6]"], t_end=0.5, out=tmp_path, client=client, plots=False)
+    assert df["trigger.beta1"].tolist() == [0.5, pytest.approx(np.pi / 6)]
+    assert pd.read_parquet(tmp_path / "results.parquet")["trigger.beta1"].dtype == float
+    assert_matches(df.iloc[1], elgen.simulate(sim2.with_overrides({"trigger.beta1": "pi/6"}), t_end=0.5).summary)

@@ -120,6 +120,11 @@ def run(args) -> int:
         from ..sweep.plots import sweep_plots
         for p in sweep_plots(outcome.table, [a.key for a in plan.axes], out / "plots"):
             print(f"plot: {p}")
+    missing = outcome.total - len(outcome.table)
+    if missing:
+        print(f"elgen sweep: {missing} of {outcome.total} samples have no result; run the same command again "
+              "to run them", file=sys.stderr)
+        return 3
     errors = summary["status"].get("error", 0)
     if errors:
         print(f"elgen sweep: {errors} samples ended in 'error' (see the message column); run the same command "

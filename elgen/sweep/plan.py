@@ -11,12 +11,14 @@ import itertools
 import json
 import math
 import re
+import tomllib
 from dataclasses import asdict, dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import SpecError
+from ..errors import ExpressionError, SpecError
+from ..spec import expr
 from ..network import Network
 from ..spec import Spec
 
@@ -119,13 +121,22 @@ def _bad(option: str, text: str, message: str) -> SpecError:
     return SpecError(f"{option} {text!r}: {message}", file=CLI, key=key or None)
 
 
-def _scalar(text: str):
-    text = text.strip()
-    if re.fullmatch(_NUM, text):
-        return float(text)
-    if text in ("true", "false"):
-        return text == "true"
-    return text.strip("\"'")
+def _value(text: str):
+    """One list item, read as ``--set`` reads a value (elgen.spec.loader.parse_override): a TOML value
+    (number, bool, quoted string, list), else a bare string such as ``mixed`` or ``pi/6``."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip("\"'")
+
+
+def _list_items(rhs: str) -> list[str] | list[Any]:
+    """The values of ``[v1, v2, ...]``: the whole list as TOML when it is one (nested lists, quoted strings),
+    else split at commas (bare words)."""
+    try:
+        return tomllib.loads(f"v = {rhs}")["v"]
+    except tomllib.TOMLDecodeError:
+        return [_value(s.strip()) if s.strip() else "" for s in rhs[1:-1].split(",")]
 
 
 def parse_vary(text: str) -> Axis:
@@ -137,10 +148,11 @@ def parse_vary(text: str) -> Axis:
     if rhs.startswith("["):
         if not rhs.endswith("]"):
             raise _bad("--vary", text, f"unterminated list; expected {VARY_FORMAT}")
-        items = [s for s in rhs[1:-1].split(",") if s.strip()]
-        if not items:
+        values = tuple(_list_items(rhs))
+        if not values:
             raise _bad("--vary", text, "the list of values is empty")
-        values = tuple(_scalar(it) for it in items)
+        if any(v == "" for v in values):
+            raise _bad("--vary", text, "the list has an empty item")
         if len(set(map(canonical, values))) != len(values):
             raise _bad("--vary", text, "the list repeats a value")
         return Axis(key, values)
@@ -161,10 +173,11 @@ def parse_vary(text: str) -> Axis:
     if scale == "log":
         if lo <= 0 or hi <= 0:
             raise _bad("--vary", text, "a log grid needs LO, HI > 0")
-        values = np.geomspace(lo, hi, n)
-    else:
-        values = np.linspace(lo, hi, n)
-    return Axis(key, tuple(float(v) for v in values))
+        return Axis(key, tuple(float(v) for v in np.geomspace(lo, hi, n)))
+    whole = all(re.fullmatch(r"[-+]?\d+", p.strip()) for p in parts[:2])
+    if whole and (n == 1 or (int(hi) - int(lo)) % (n - 1) == 0):     # integer keys (max_steps, ...) stay integers
+        return Axis(key, tuple(int(v) for v in np.linspace(int(lo), int(hi), n).round()))
+    return Axis(key, tuple(float(v) for v in np.linspace(lo, hi, n)))
 
 
 def parse_random(text: str) -> RandomRange:
@@ -203,7 +216,9 @@ def _reason(spec: Spec, key: str, value) -> str | None:
 
 
 def _shown(v) -> str:
-    return f"{v:g}" if isinstance(v, float) else (repr(v) if isinstance(v, str) else "an array")
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return f"{v:g}"
+    return repr(v) if isinstance(v, (str, bool)) else "an array"
 
 
 def validate_keys(spec: Spec, plan: Plan) -> None:
@@ -262,9 +277,22 @@ def random_digraph(n: int, graph: RandomGraph, rng: np.random.Generator) -> list
 
 
 def _summary_value(v):
-    if isinstance(v, (int, float, str, bool)):
+    """The table column's value: numbers as they are, constant expressions ("pi/6") evaluated, other
+    strings (e.g. a trigger kind) as they are, arrays by their norm."""
+    if isinstance(v, (int, float, bool)):
         return v
-    return float(np.linalg.norm(np.asarray(v, dtype=float)))
+    if isinstance(v, str):
+        try:
+            return expr.evaluate(expr.parse(v, allowed=()), {})
+        except ExpressionError:
+            return v
+    return float(np.linalg.norm(np.asarray(_numbers(v), dtype=float)))
+
+
+def _numbers(v):
+    if isinstance(v, list):
+        return [_numbers(x) for x in v]
+    return _summary_value(v) if isinstance(v, str) else v
 
 
 def build_plan(spec: Spec, vary: Sequence[str] = (), samples: int = 0, seed: int = 0,
@@ -280,6 +308,11 @@ def build_plan(spec: Spec, vary: Sequence[str] = (), samples: int = 0, seed: int
         seen.add(k)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
         raise SpecError(f"--samples must be an integer >= 0, got {samples!r}", file=CLI, key="--samples")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise SpecError(f"--seed must be an integer >= 0, got {seed!r}", file=CLI, key="--seed")
+    if samples and not (rands or graph):
+        raise SpecError("--samples N draws from --random KEY=LO:HI and/or --random-graph; without them the "
+                        "samples would be identical copies", file=CLI, key="--samples")
     if (rands or graph) and samples == 0:
         raise SpecError("random ranges or random graphs need --samples N", file=CLI, key="--samples")
     if not axes and samples == 0:

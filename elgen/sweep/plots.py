@@ -3,27 +3,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure     # no pyplot: the caller's matplotlib backend is left alone
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from .store import simulated
 
-SIM_STATUSES = ("ok", "diverged", "zeno_suspected", "step_limit", "event_limit")
+
+def _subplots(rows: int, cols: int, **kw):
+    fig = Figure(figsize=kw.pop("figsize"), layout="constrained")
+    return fig, fig.subplots(rows, cols, **kw)
 
 
 def _save(fig, path: Path) -> Path:
     tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.savefig(tmp, dpi=110)
-    plt.close(fig)
     tmp.replace(path)
     return path
-
-
-def simulated(df: pd.DataFrame) -> pd.DataFrame:
-    """The rows with a simulation result (not invalid / error)."""
-    return df[df["status"].isin(SIM_STATUSES)]
 
 
 def grid_maps(df: pd.DataFrame, kx: str, ky: str) -> dict[str, pd.DataFrame]:
@@ -61,7 +57,7 @@ def sweep_plots(df: pd.DataFrame, axes: list[str], out: Path) -> list[Path]:
         x = sim[key]
         g = sim.groupby(key)
         conv = df.assign(converged=df["converged"].astype(float)).groupby(key)["converged"].mean()
-        fig, ax = plt.subplots(4, 1, figsize=(7, 10), sharex=True, layout="constrained")
+        fig, ax = _subplots(4, 1, figsize=(7, 10), sharex=True)
         for a, col, agg, label, ylabel in (
                 (ax[0], "events_total", "mean", "mean", "total events (t > 0)"),
                 (ax[1], "min_inter_event_time", "min", "smallest", "min inter-event time [s]"),
@@ -83,7 +79,7 @@ def sweep_plots(df: pd.DataFrame, axes: list[str], out: Path) -> list[Path]:
     elif len(axes) >= 2:
         kx, ky = axes[0], axes[1]
         maps = grid_maps(df, kx, ky)
-        fig, ax = plt.subplots(1, 3, figsize=(18, 5), layout="constrained")
+        fig, ax = _subplots(1, 3, figsize=(18, 5))
         _heat(fig, ax[0], maps["events"], "mean total events")
         _heat(fig, ax[1], np.log10(maps["error"].astype(float) + 1e-16), "log10 final max ||q_i - q_0||")
         _heat(fig, ax[2], maps["converged"], "fraction converged", vmin=0, vmax=1, cmap="RdYlGn")
@@ -93,7 +89,7 @@ def sweep_plots(df: pd.DataFrame, axes: list[str], out: Path) -> list[Path]:
         if len(axes) > 2:
             fig.suptitle(f"aggregated over {', '.join(axes[2:])}")
         paths.append(_save(fig, out / "convergence_map.png"))
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    fig, ax = _subplots(1, 2, figsize=(11, 4))
     ax[0].hist(sim["events_total"].dropna().astype(float), bins=30)
     ax[0].set_xlabel("total events (t > 0)")
     ax[0].set_ylabel("samples")

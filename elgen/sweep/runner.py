@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..errors import BuildError, RunError
+from ..errors import BuildError, RunError, SpecError
 from ..spec import Spec
 from .plan import Plan, Sample
 from .store import ResultStore
@@ -49,13 +49,14 @@ class Outcome:
     run: int                 # this folder's run number (1 for the first)
     first_row_s: float | None = None     # when the first / last row of this run arrived (s after the start)
     last_row_s: float | None = None
+    first_batch: int = 0                 # rows that arrived with the first
 
     @property
     def steady_rate(self) -> float | None:
         """Samples per second between the first and the last row (cluster start-up and first builds excluded)."""
         if self.first_row_s is None or self.last_row_s is None or self.last_row_s <= self.first_row_s:
             return None
-        return (self.ran - 1) / (self.last_row_s - self.first_row_s)
+        return (self.ran - self.first_batch) / (self.last_row_s - self.first_row_s)
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -97,6 +98,7 @@ def dask_client(scheduler: str | None, workers: int | None, n_tasks: int, client
         return
     from distributed import Client, LocalCluster
     if scheduler:
+        check_scheduler_address(scheduler)
         import dask
         timeout = dask.config.get("distributed.comm.timeouts.connect")   # $DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT
         try:
@@ -121,6 +123,19 @@ def dask_client(scheduler: str | None, workers: int | None, n_tasks: int, client
             if c is not None:
                 c.close()
             cluster.close()
+
+
+def check_scheduler_address(scheduler: str) -> None:
+    """``tcp://HOST:PORT`` (or another protocol Dask knows): a malformed address is bad input, not a
+    connection failure after a timeout."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise SpecError(f"--scheduler {scheduler!r} is not a Dask scheduler address ({exc}); expected "
+                        "tcp://HOST:PORT", file="command line", key="--scheduler") from None
 
 
 def _progress(total: int, initial: int, enabled: bool):
@@ -168,6 +183,8 @@ def run_plan(spec: Spec, plan: Plan, out: Path, *, scheduler: str | None = None,
     if codegen_dir is not None or local:
         codegen_dir = str(root_folder(codegen_dir))
     check_options(spec, plan, options)
+    if scheduler and client is None:
+        check_scheduler_address(scheduler)
     identity = {"spec": spec.name, "base": spec_payload(spec)["digest"], "options": options}
     with ResultStore(Path(out), plan, identity) as store:
         done = store.done_ids()
@@ -210,8 +227,7 @@ def run_plan(spec: Spec, plan: Plan, out: Path, *, scheduler: str | None = None,
 
 def _drive(client, spec, todo, store, options, codegen_dir, window, max_retries, bar, outcome, t_start) -> None:
     """Submit (windowed), collect in completion order, resubmit lost samples, append the rows."""
-    from distributed import KilledWorker, as_completed
-    from distributed.client import FutureCancelledError
+    from distributed import as_completed
     payload = spec_payload(spec)
     nonce = uuid.uuid4().hex[:8]      # fresh task keys per run: nothing is shared with an earlier client
     queue = deque(todo)
@@ -240,47 +256,57 @@ def _drive(client, spec, todo, store, options, codegen_dir, window, max_retries,
     try:
         for batch in ac.batches():
             rows = []
-            for fut in batch:
-                s, a, _ = inflight.pop(fut.key)
-                try:
-                    row = fut.result()
-                except KilledWorker as exc:
-                    if a <= max_retries:
-                        outcome.resubmitted += 1
-                        resubmit(s)
-                        continue
-                    row = _error_row(s, store.run, a, f"the worker running it was lost {a} times ({exc}); "
-                                                      "a crash in the simulation?")
-                except FutureCancelledError as exc:
-                    if client.status != "running":
-                        raise RunError(f"lost the connection to the Dask scheduler ({exc}); the results so far "
-                                       f"are kept in {store.out}: rerun to finish") from None
-                    if a <= max_retries:
-                        outcome.resubmitted += 1
-                        resubmit(s)
-                        continue
-                    row = _error_row(s, store.run, a, f"cancelled by the scheduler: {exc}")
-                except BuildError:
-                    raise
-                except Exception as exc:   # a bug in elgen: recorded (and retried by a resumed sweep)
-                    row = _error_row(s, store.run, a, f"{type(exc).__name__}: {exc}")
-                finally:
-                    fut.release()
-                if row.get("status") == "interrupted":   # a worker stopped mid-run: not a result
-                    continue
-                rows.append(row)
-            store.append(rows)
-            if rows:
-                now = time.perf_counter() - t_start
-                if outcome.first_row_s is None:
-                    outcome.first_row_s = now
-                outcome.last_row_s = now
-            outcome.ran += len(rows)
-            if bar is not None:
-                bar.update(len(rows))
+            try:
+                for fut in batch:
+                    row = _collect(fut, inflight, client, store, max_retries, outcome, resubmit)
+                    if row is not None:
+                        rows.append(row)
+            finally:                        # what finished is recorded, even when the batch raises
+                store.append(rows)
+                if rows:
+                    now = time.perf_counter() - t_start
+                    if outcome.first_row_s is None:
+                        outcome.first_row_s, outcome.first_batch = now, len(rows)
+                    outcome.last_row_s = now
+                outcome.ran += len(rows)
+                if bar is not None:
+                    bar.update(len(rows))
             fill()
     except BaseException:
         with contextlib.suppress(Exception):    # stop what is in flight; the caller closes the client
             ac.clear()
             client.cancel([f for _, _, f in inflight.values()])
         raise
+
+
+def _collect(fut, inflight, client, store, max_retries, outcome, resubmit) -> dict | None:
+    """The row of a finished future, or None when its sample was resubmitted."""
+    from distributed import KilledWorker
+    from distributed.client import FutureCancelledError
+    s, a, _ = inflight.pop(fut.key)
+
+    def again(reason: str) -> dict | None:
+        if a <= max_retries:
+            outcome.resubmitted += 1
+            resubmit(s)
+            return None
+        return _error_row(s, store.run, a, reason)
+
+    try:
+        row = fut.result()
+    except KilledWorker as exc:
+        return again(f"the worker running it was lost {a} times ({exc}); a crash in the simulation?")
+    except FutureCancelledError as exc:
+        if client.status != "running":
+            raise RunError(f"--scheduler: lost the connection to the Dask scheduler ({exc}); the results so far "
+                           f"are kept in {store.out}: rerun to finish") from None
+        return again(f"cancelled by the scheduler: {exc}")
+    except BuildError:
+        raise
+    except Exception as exc:   # a bug in elgen: recorded (and retried by a resumed sweep)
+        return _error_row(s, store.run, a, f"{type(exc).__name__}: {exc}")
+    finally:
+        fut.release()
+    if row.get("status") == "interrupted":   # the worker was stopped mid-run: not a result; run it again
+        return again(f"the worker was stopped mid-run {a} times")
+    return row

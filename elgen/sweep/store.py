@@ -31,11 +31,20 @@ METRICS = ["status", "converged", "events_total", "events_per_agent", "min_inter
 LIST_COLUMNS = ("events_per_agent", "min_inter_event_time_per_agent")
 INT_COLUMNS = ("run", "attempt", "events_total", "steps")
 RETRY_STATUSES = ("error",)     # rerun by a resumed sweep
+SIM_STATUSES = ("ok", "diverged", "zeno_suspected", "step_limit", "event_limit")   # a simulation result
+
+
+def simulated(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows with a simulation result (not invalid / error)."""
+    return df[df["status"].isin(SIM_STATUSES)]
 
 
 def atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())          # the data is on disk before the rename replaces the old file
     os.replace(tmp, path)
 
 
@@ -156,10 +165,6 @@ class ResultStore:
             f.flush()
             os.fsync(f.fileno())
 
-    def table(self) -> pd.DataFrame:
-        """One row per sample (the last recorded), in plan order, with typed columns."""
-        return rows_to_frame(list(self._latest().values()), self.columns)
-
     def finalize(self) -> pd.DataFrame:
         """Compact results.csv to one row per sample and write results.parquet (both atomically)."""
         latest = sorted(self._latest().values(), key=lambda r: int(r["index"]))
@@ -205,6 +210,9 @@ def rows_to_frame(rows: list[dict], columns: list[str]) -> pd.DataFrame:
     for c in ("min_inter_event_time", "max_position_error", "max_velocity", "t_final", "wall_time_s"):
         df[c] = df[c].astype(float)
     df["converged"] = df["converged"].fillna(False).astype(bool)
+    for c in df.columns[df.dtypes == object]:
+        if c not in LIST_COLUMNS and len({type(v) for v in df[c] if v is not None}) > 1:
+            df[c] = [None if v is None else str(v) for v in df[c]]   # e.g. [0.5, mixed]: one type per column
     return df.sort_values("index", kind="stable").reset_index(drop=True)
 
 

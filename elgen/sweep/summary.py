@@ -6,8 +6,7 @@ import math
 
 import pandas as pd
 
-from .plots import SIM_STATUSES, simulated
-from .store import atomic_write_text
+from .store import SIM_STATUSES, atomic_write_text, simulated
 
 
 def _stats(s: pd.Series) -> dict | None:

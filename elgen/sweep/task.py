@@ -30,9 +30,11 @@ def _digest(obj) -> str:
 
 
 def spec_payload(spec: Spec) -> dict:
-    data = {"data": spec.data, "path": None if spec.path is None else str(spec.path),
-            "agent_dir": str(spec.agent_dir), "name": spec.name}
-    return {**data, "digest": _digest(data)}
+    """The spec as data; the digest covers what defines the runs (content, the folder relative paths in it
+    resolve against, name), not how its file path was spelled."""
+    data = {"data": spec.data, "agent_dir": str(Path(spec.agent_dir).resolve()), "name": spec.name}
+    path = None if spec.path is None else str(Path(spec.path).resolve())
+    return {**data, "path": path, "digest": _digest(data)}
 
 
 def spec_from_payload(payload: dict) -> Spec:
