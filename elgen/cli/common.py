@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any, Iterable
 
-import numpy as np
 from tabulate import tabulate
+
+from ..files import jsonable  # noqa: F401  (re-exported for the subcommands)
 
 
 def add_spec_argument(parser: argparse.ArgumentParser, *, help_text: str = "spec file (TOML)") -> None:
@@ -21,25 +21,6 @@ def add_spec_argument(parser: argparse.ArgumentParser, *, help_text: str = "spec
 def load(args: argparse.Namespace):
     from ..spec import load_spec
     return load_spec(Path(args.spec), args.overrides)
-
-
-def jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else str(x)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 def print_json(obj: Any) -> None:

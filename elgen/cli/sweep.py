@@ -86,9 +86,9 @@ def _check_args(args) -> None:
 
 
 def run(args) -> int:
-    from ..sweep import RandomGraph, build_plan
-    from ..sweep.runner import SweepInterrupted, run_plan
-    from ..sweep.summary import format_summary, write_summary
+    from ..sweep import RandomGraph, build_plan, run_and_describe
+    from ..sweep.runner import SweepInterrupted
+    from ..sweep.summary import format_summary
     _check_args(args)
     spec = load(args)
     graph = None
@@ -104,22 +104,20 @@ def run(args) -> int:
     print(f"sweep {spec.name}: {len(plan.points)} samples on {where} -> {out}", file=sys.stderr)
     try:
         with _sigterm_as_interrupt():
-            outcome = run_plan(spec, plan, out, scheduler=args.scheduler, workers=args.workers, options=options,
-                               codegen_dir=args.codegen_dir, progress=not args.no_progress,
-                               max_retries=args.max_retries)
+            outcome, summary, plots = run_and_describe(
+                spec, plan, out, plots=not args.no_plots, scheduler=args.scheduler, workers=args.workers,
+                options=options, codegen_dir=args.codegen_dir, progress=not args.no_progress,
+                max_retries=args.max_retries)
     except SweepInterrupted as exc:
         o = exc.outcome
         left = o.total - len(o.table)
         print(f"elgen sweep: interrupted; {len(o.table)} of {o.total} samples are saved in {o.out / 'results.csv'}. "
               f"Run the same command again to finish the remaining {left}.", file=sys.stderr)
         return 143 if isinstance(exc.cause, _Terminated) else 130
-    summary = write_summary(outcome, out / "summary.json")
     print(format_summary(summary, spec.name))
     print(f"results: {out / 'results.parquet'}, {out / 'results.csv'}; summary: {out / 'summary.json'}")
-    if not args.no_plots:
-        from ..sweep.plots import sweep_plots
-        for p in sweep_plots(outcome.table, [a.key for a in plan.axes], out / "plots"):
-            print(f"plot: {p}")
+    for p in plots:
+        print(f"plot: {p}")
     missing = outcome.total - len(outcome.table)
     if missing:
         print(f"elgen sweep: {missing} of {outcome.total} samples have no result; run the same command again "

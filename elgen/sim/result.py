@@ -191,7 +191,7 @@ class SimResult:
 
     def save(self, folder: str | os.PathLike, plots: bool = True) -> Path:
         """Write the run folder atomically (a temporary folder renamed into place). Returns the folder."""
-        from ..cli.common import jsonable
+        from ..files import jsonable, replace_dir
         folder = Path(folder).resolve()
         folder.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.tmp-", dir=folder.parent))
@@ -207,14 +207,8 @@ class SimResult:
             if plots:
                 from .plots import save_plots
                 save_plots(self, tmp)
-            old = None
-            if folder.exists():
-                old = folder.parent / f".{folder.name}.old-{os.getpid()}-{id(self)}"
-                os.replace(folder, old)
-            os.replace(tmp, folder)
+            replace_dir(tmp, folder)
             tmp = None
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
         finally:
             if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)

@@ -8,8 +8,6 @@ import time
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
-
 from .._version import __version__
 from ..control import runtime_inputs
 from ..errors import SpecError

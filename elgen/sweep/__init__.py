@@ -35,8 +35,7 @@ def sweep(spec, *, out: str | os.PathLike, vary: Sequence[str] = (), samples: in
     saving; its ``.outcome.table`` has the rows so far. ``df.to_records(index=False)`` gives a NumPy
     structured array."""
     from ..spec import Spec, load_spec
-    from .runner import MAX_RETRIES, run_plan
-    from .summary import write_summary
+    from .runner import MAX_RETRIES
     if not isinstance(spec, Spec):
         spec = load_spec(Path(spec), overrides)
     elif overrides:
@@ -45,14 +44,24 @@ def sweep(spec, *, out: str | os.PathLike, vary: Sequence[str] = (), samples: in
         graph = RandomGraph(density=float(graph))
     plan = build_plan(spec, vary, samples, seed, random, graph)
     options = {k: v for k, v in (("method", method), ("t_end", t_end)) if v is not None}
-    outcome = run_plan(spec, plan, Path(out), scheduler=scheduler, workers=workers, client=client, options=options,
-                       codegen_dir=codegen_dir, progress=progress,
-                       max_retries=MAX_RETRIES if max_retries is None else max_retries)
-    write_summary(outcome, Path(out) / "summary.json")
+    outcome, _, _ = run_and_describe(spec, plan, Path(out), plots=plots, scheduler=scheduler, workers=workers,
+                                     client=client, options=options, codegen_dir=codegen_dir, progress=progress,
+                                     max_retries=MAX_RETRIES if max_retries is None else max_retries)
+    return outcome.table
+
+
+def run_and_describe(spec, plan: Plan, out: Path, *, plots: bool = True, **run_options):
+    """run_plan, then summary.json and the summary plots: (Outcome, summary dict, plot paths).
+    The one path of both ``elgen sweep`` and :func:`sweep`."""
+    from .runner import run_plan
+    from .summary import write_summary
+    outcome = run_plan(spec, plan, out, **run_options)
+    summary = write_summary(outcome, out / "summary.json")
+    paths = []
     if plots:
         from .plots import sweep_plots
-        sweep_plots(outcome.table, [a.key for a in plan.axes], Path(out) / "plots")
-    return outcome.table
+        paths = sweep_plots(outcome.table, [a.key for a in plan.axes], out / "plots")
+    return outcome, summary, paths
 
 
 def __getattr__(name: str):     # the runner's names without importing Dask up front

@@ -21,6 +21,7 @@ import pandas as pd
 from filelock import FileLock, Timeout
 
 from ..errors import SpecError
+from ..files import atomic_write_text
 from .plan import Plan, canonical
 
 # Columns after the sample id, index and varied values.
@@ -37,15 +38,6 @@ SIM_STATUSES = ("ok", "diverged", "zeno_suspected", "step_limit", "event_limit")
 def simulated(df: pd.DataFrame) -> pd.DataFrame:
     """The rows with a simulation result (not invalid / error)."""
     return df[df["status"].isin(SIM_STATUSES)]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())          # the data is on disk before the rename replaces the old file
-    os.replace(tmp, path)
 
 
 class ResultStore:

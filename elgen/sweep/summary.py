@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import json
-import math
 
 import pandas as pd
 
-from .store import SIM_STATUSES, atomic_write_text, simulated
+from ..files import atomic_write_text, jsonable
+from .store import SIM_STATUSES, simulated
 
 
 def _stats(s: pd.Series) -> dict | None:
@@ -45,19 +45,8 @@ def summarize(outcome) -> dict:
 
 def write_summary(outcome, path) -> dict:
     s = summarize(outcome)
-    atomic_write_text(path, json.dumps(_clean(s), indent=1) + "\n")
+    atomic_write_text(path, json.dumps(jsonable(s), indent=1) + "\n")
     return s
-
-
-def _clean(obj):
-    """JSON-safe: non-finite floats as strings ("inf"), like the run folders' summary.json."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    return obj
 
 
 def format_summary(s: dict, spec_name: str) -> str:
