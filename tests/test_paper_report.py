@@ -225,6 +225,13 @@ def _specs_copy(tmp_path: Path) -> Path:
     (lambda s: s.replace("mu = 4.0", "mu = -4.0"), "simulation_2.mu"),
     (lambda s: s.replace("[section_3b.t_delta]", "[section_3b.tdelta]"), "section_3b.t_delta"),
     (lambda s: s + "\n[oops\n", None),
+    (lambda s: s.replace("t_end = 30.0", "t_end = 30.0\nt_ned = 30.0"), "section_3b.t_ned"),   # unknown keys
+    (lambda s: s.replace("beta2 = 0.6", "beta2 = 0.6\nbeta3 = 0.6"), "simulation_2.beta3"),
+    (lambda s: s + "\n[simulation_3]\nmu = 1.0\n", "simulation_3"),
+    (lambda s: s.replace("mixed = 606", "mixed = 606\nall = 29304"), "section_3b.events_total.all"),
+    (lambda s: s.replace("state = [259,", "state = [259.5,"), "section_3b.events.state[0]"),
+    (lambda s: s.replace("state = [0.6736,", "state = [0.0,"), "section_3b.t_delta.state[0]"),
+    (lambda s: s.replace("agents = 5", "agents = true"), "section_3b.agents"),
 ])
 def test_bad_published_file(tmp_path, edit, key):
     d = _specs_copy(tmp_path)
@@ -299,3 +306,86 @@ def test_install_replaces_a_previous_report(tmp_path):
     report_build._install(new, out)
     assert (out / "report.md").read_text() == "new" and not new.exists()
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]
+
+
+# -- review findings: --out that cannot be created, published vs specs, what --out may replace -------------
+@pytest.mark.parametrize("out", ["/dev/null/x", "/proc/nonexist/x"])
+def test_out_that_cannot_be_created_is_bad_input(out):
+    r = run_cli("paper", "--quick", "--quiet", "--out", out)
+    assert r.code == 2, r
+    assert "command line" in r.err and "'--out'" in r.err and out in r.err, r
+    assert "internal error" not in r.err and "Traceback" not in r.err
+
+
+def test_specs_folder_not_found_names_the_option(tmp_path):
+    with pytest.raises(elgen.SpecError) as exc:
+        report_build.build_report(tmp_path / "rep", quick=True, specs_dir=tmp_path / "nowhere")
+    assert exc.value.key == "--specs" and exc.value.file == "command line"
+    assert not (tmp_path / "rep").exists()
+
+
+def _with_agents(text: str, agents: int) -> str:
+    """published.toml with every per-agent list cut or padded (repeating its last value) to ``agents``
+    values, the totals and ``agents`` adjusted: consistent in itself, not with the 5-follower specs."""
+    import re
+
+    def fix(m):
+        vals = [v.strip() for v in m.group(2).split(",")]
+        vals = (vals + [vals[-1]] * agents)[:agents]
+        return f"{m.group(1)}[{', '.join(vals)}]"
+
+    text = re.sub(r"^(\w+\s*=\s*)\[([^\]]*)\]", fix, text, flags=re.M)
+    events = {m.group(1): sum(int(v) for v in m.group(2).split(","))
+              for m in re.finditer(r"^(\w+)\s*=\s*\[([^\]]*)\]", text.split("[section_3b.events_total]")[0]
+                                   .split("[section_3b.events]")[1], flags=re.M)}
+    for trig, total in events.items():
+        text = re.sub(rf"^({trig}\s*=\s*)\d+[ \t]*$", rf"\g<1>{total}", text, count=1, flags=re.M)
+    return text.replace("agents = 5", f"agents = {agents}")
+
+
+@pytest.mark.parametrize("agents", [6, 4])
+def test_published_agents_must_match_the_specs(tmp_path, agents):
+    d = _specs_copy(tmp_path)
+    f = d / "published.toml"
+    f.write_text(_with_agents(f.read_text(), agents))
+    assert load_published(f).agents == agents                 # the file is consistent in itself
+    with pytest.raises(elgen.SpecError) as exc:
+        report_build._check_inputs(d, tmp_path / "rep")
+    assert exc.value.key == "section_3b.agents" and exc.value.file == str(f)
+    assert "one_link_state.toml" in str(exc.value) and "5 followers" in str(exc.value)
+    r = run_cli("paper", "--quick", "--quiet", "--specs", d, "--out", tmp_path / "rep")
+    assert r.code == 2 and "section_3b.agents" in r.err and "internal error" not in r.err, r
+    assert not (tmp_path / "rep").exists() and not list(tmp_path.glob(".rep.tmp-*"))
+
+
+@pytest.mark.parametrize("content", [
+    {"report.md": "my notes"},                                           # a report.md, but no report.json
+    {"report.md": "x", "report.json": "not json"},
+    {"report.json": json.dumps({"command": "make report"})},
+    {"report.json": json.dumps(["elgen paper"])},
+])
+def test_out_with_a_foreign_report_is_refused(tmp_path, content):
+    other = tmp_path / "mine"
+    other.mkdir()
+    for name, text in content.items():
+        (other / name).write_text(text)
+    with pytest.raises(elgen.SpecError) as exc:
+        report_build._check_inputs(PAPER, other)
+    assert exc.value.key == "--out" and str(other) in str(exc.value)
+    assert "not an elgen paper report" in str(exc.value)
+    r = run_cli("paper", "--quick", "--quiet", "--out", other)
+    assert r.code == 2 and "not an elgen paper report" in r.err and str(other) in r.err, r
+    assert sorted(p.name for p in other.iterdir()) == sorted(content)
+    assert all((other / n).read_text() == t for n, t in content.items())
+
+
+@pytest.mark.parametrize("command", ["elgen paper", "elgen paper --quick"])
+def test_out_with_a_previous_report_is_accepted(tmp_path, command):
+    prev = tmp_path / "rep"
+    prev.mkdir()
+    (prev / "report.json").write_text(json.dumps({"command": command}))
+    (prev / "report.md").write_text("old")
+    assert report_build._check_inputs(PAPER, prev).agents == 5
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert report_build._check_inputs(PAPER, empty).agents == 5

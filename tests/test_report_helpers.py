@@ -8,7 +8,10 @@ from conftest import PAPER
 from elgen.report.chosen import chosen
 from elgen.report.consensus import consensus_time
 from elgen.report.dense import bursts, zero_crossings
-from elgen.report.markdown import fmt
+from elgen.report.differences import _verification_findings
+from elgen.report.markdown import fmt, section_verification
+from elgen.report.verification import failing_claims
+from elgen.sim.metrics import consensus_errors, final_errors
 
 
 def test_zero_crossings_interpolate_linearly():
@@ -51,3 +54,33 @@ def test_chosen_quotes_the_spec():
 def test_fmt():
     assert fmt(None) == "–" and fmt(5e-05, "time") == "5e-05" and fmt(1550, "int") == "1550"
     assert fmt(float("inf")) == "∞" and fmt(float("nan")) == "undefined" and fmt(True) == "yes"
+
+
+def test_consensus_errors_over_time_agree_with_final_errors():
+    rng = np.random.default_rng(3)
+    q, dq, q0 = rng.normal(size=(7, 4, 2)), rng.normal(size=(7, 4, 2)), rng.normal(size=2)
+    pos, vel = consensus_errors(q, dq, q0)
+    assert pos.shape == vel.shape == (7,)
+    assert pos == pytest.approx(np.linalg.norm(q - q0, axis=2).max(axis=1), abs=0, rel=0)
+    assert vel == pytest.approx(np.linalg.norm(dq, axis=2).max(axis=1), abs=0, rel=0)
+    for k in range(7):
+        assert final_errors(np.hstack([q[k], dq[k]]), q0, 2) == (pos[k], vel[k])
+    assert final_errors(np.array([[3.0, 0.0, 0.5, 0.0], [0.0, 1.0, 0.0, 2.0]]), np.zeros(2), 2) == (3.0, 2.0)
+
+
+def _claim(name, holds, informational):
+    return {"claim": name, "title": name.upper(), "label": name, "where": "trajectory", "holds": holds,
+            "margin": 0.5 if holds else -0.5, "at": 1.0, "note": "", "informational": informational}
+
+
+def test_failing_claims_are_the_ones_reported():
+    rep = {"ok": False, "controller": "constant_gain", "trigger": "mixed", "run": "runs/sim2", "plots": [],
+           "claims": [_claim("a", True, False), _claim("b", False, True), _claim("c", False, False)]}
+    assert [c["claim"] for c in failing_claims(rep)] == ["c"] and failing_claims({"error": "x"}) == []
+    data = {"verification": {"sim2": rep}, "simulations": {"sim2": {"long": {"time": 100.0}}}}
+    md = section_verification(data, {})
+    assert "**fails**: c (trajectory)." in md and "b (trajectory)" not in md
+    [finding] = _verification_findings(data)
+    assert finding["numbers"]["failing"] == [["c", "trajectory"]] and "1 claim check(s) fail" in finding["elgen"]
+    rep["claims"] = rep["claims"][:2]
+    assert _verification_findings(data) == []

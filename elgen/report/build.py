@@ -33,7 +33,6 @@ from .tables import gain_table, methods_table, paper_table, sensitivity_tables, 
 from .verification import verification
 
 PUBLISHED_FILE = "published.toml"
-REPORT_FILES = ("report.md", "report.json")
 
 
 @dataclass
@@ -57,17 +56,45 @@ def default_specs_dir() -> Path:
 def _check_inputs(specs_dir: Path, out: Path):
     if not specs_dir.is_dir():
         raise SpecError(f"paper specs folder '{specs_dir}' not found (pass --specs DIR: the folder holding "
-                        f"{PUBLISHED_FILE} and the one_link_* / sim* specs)")
+                        f"{PUBLISHED_FILE} and the one_link_* / sim* specs)", file="command line", key="--specs")
     published = load_published(specs_dir / PUBLISHED_FILE)
     from ..spec import load_spec
-    for file in list(ONE_LINK.values()) + list(SIMULATIONS.values()):
-        load_spec(specs_dir / file)            # bad input stops here, before anything runs
+    specs = {file: load_spec(specs_dir / file)          # bad input stops here, before anything runs
+             for file in list(ONE_LINK.values()) + list(SIMULATIONS.values())}
+    for file in ONE_LINK.values():
+        n = specs[file].n
+        if n != published.agents:
+            raise SpecError(f"the published Section III-B tables have {published.agents} agents (one value per "
+                            f"agent), but {file} in '{specs_dir}' has {n} followers", file=str(published.path),
+                            key="section_3b.agents")
     if out.exists() and not out.is_dir():
         raise SpecError(f"--out '{out}' exists and is not a folder", file="command line", key="--out")
-    if out.is_dir() and any(out.iterdir()) and not any((out / f).exists() for f in REPORT_FILES):
-        raise SpecError(f"--out '{out}' is a non-empty folder that is not an elgen paper report: not replacing it",
-                        file="command line", key="--out")
+    try:
+        non_empty = out.is_dir() and any(out.iterdir())
+    except OSError as exc:
+        raise SpecError(f"cannot read the folder '{out}': {exc}", file="command line", key="--out") from None
+    if non_empty:
+        why = _not_a_report(out)
+        if why:
+            raise SpecError(f"--out '{out}' is a non-empty folder that is not an elgen paper report ({why}): "
+                            "not replacing it", file="command line", key="--out")
     return published
+
+
+def _not_a_report(folder: Path) -> str | None:
+    """Why ``folder`` is not a report written by ``elgen paper`` (None if it is one): its report.json must
+    be a JSON object whose "command" starts with "elgen paper"."""
+    f = folder / "report.json"
+    if not f.is_file():
+        return "no report.json"
+    try:
+        data = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return f"report.json is not readable JSON: {exc}"
+    command = data.get("command") if isinstance(data, dict) else None
+    if not isinstance(command, str) or not command.startswith("elgen paper"):
+        return f"report.json was not written by elgen paper (command {command!r})"
+    return None
 
 
 def _install(tmp: Path, out: Path) -> None:
@@ -96,8 +123,12 @@ def build_report(out: str | os.PathLike = "paper_report", *, quick: bool = False
     specs_dir = Path(specs_dir).resolve() if specs_dir is not None else default_specs_dir()
     published = _check_inputs(specs_dir, out)
     say = progress or (lambda msg: None)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    except OSError as exc:
+        raise SpecError(f"cannot create the report folder '{out}': {exc}", file="command line",
+                        key="--out") from None
     try:
         data = _build(tmp, published, specs_dir, quick, codegen_dir, say, command)
         _install(tmp, out)

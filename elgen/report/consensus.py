@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def consensus_errors(q: np.ndarray, dq: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """max_i ‖q_i(t) − q_0‖ and max_i ‖q̇_i(t)‖ at each sample; q, dq (N, n, p), q0 (p,)."""
-    return np.linalg.norm(q - q0, axis=2).max(axis=1), np.linalg.norm(dq, axis=2).max(axis=1)
+from ..sim.metrics import consensus_errors
 
 
 def consensus_time(t: np.ndarray, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, tol: float) -> float | None:
@@ -19,13 +16,6 @@ def consensus_time(t: np.ndarray, q: np.ndarray, dq: np.ndarray, q0: np.ndarray,
         return None
     outside = np.nonzero(~inside)[0]
     return float(t[0] if len(outside) == 0 else t[outside[-1] + 1])
-
-
-def errors_at(t: np.ndarray, q: np.ndarray, dq: np.ndarray, q0: np.ndarray, at: float) -> tuple[float, float]:
-    """The two errors at the sample nearest ``at``."""
-    k = int(np.argmin(np.abs(t - at)))
-    pos, vel = consensus_errors(q[k:k + 1], dq[k:k + 1], q0)
-    return float(pos[0]), float(vel[0])
 
 
 def run_consensus(res) -> dict:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from .published import TRIGGER_NAMES, TRIGGERS
+from .verification import failing_claims
 
 
 def _rng(values) -> str:
@@ -269,7 +270,7 @@ def _gain_findings(data: dict) -> list[dict]:
 def _verification_findings(data: dict) -> list[dict]:
     out = []
     for key, rep in (data.get("verification") or {}).items():
-        bad = [c for c in rep.get("claims", []) if not c["holds"] and not c["informational"]]
+        bad = failing_claims(rep)
         if "error" in rep or not bad:
             continue
         parts = []

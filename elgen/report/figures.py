@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.plots import coordinate_panels, event_panel
 from .published import TRIGGER_NAMES
 
 CAPTION_TERM = {"state": r"$\beta_i\|v_i(t)\|$", "time": r"$\kappa_i e^{-\varepsilon_i t}$",
@@ -37,21 +38,14 @@ def comparison_figure(res, trigger: str, path: Path, title: str) -> Path:
     term = comparison_term(trigger, res.t, res.dq, np.broadcast_to(tr.beta, (n,)),
                            np.broadcast_to(tr.omega_scale, (n,)), np.broadcast_to(tr.omega_rate, (n,)))
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    for i in range(n):
-        axes[0].plot(res.t, res.q[:, i, 0], lw=0.9, label=f"agent {i + 1}")
-        axes[1].plot(res.t, term[:, i], lw=0.9)
-    axes[0].axhline(res.q0[0], color="k", ls="--", lw=1.0, label="leader")
-    axes[0].set_ylabel("q_i (rad)")
+    coordinate_panels(res, axes[:1], res.q, "q_i (rad)", res.q0)         # the first coordinate (one link: q)
     axes[0].legend(fontsize=7, ncol=6, loc="upper right")
+    for i in range(n):
+        axes[1].plot(res.t, term[:, i], lw=0.9)
     axes[1].set_ylabel(CAPTION_TERM[trigger])
-    times = res.events
-    axes[2].eventplot(list(times), lineoffsets=np.arange(1, n + 1), linelengths=0.7, linewidths=0.5, colors="C0")
-    axes[2].set_ylabel("agent")
-    axes[2].set_yticks(np.arange(1, n + 1))
-    axes[2].set_ylim(0.3, n + 0.7)
+    axes[1].grid(alpha=0.3)
+    event_panel(res, axes[2])
     axes[2].set_xlabel("t (s)")
-    for ax in axes:
-        ax.grid(alpha=0.3)
     s = res.summary
     fig.suptitle(f"{title}: {TRIGGER_NAMES[trigger]}, {s['method']}"
                  + (f" h = {s['step']:g}" if s["step"] else "") + f", {s['events']['total']} events, "

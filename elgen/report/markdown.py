@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from .published import TRIGGER_NAMES, TRIGGERS
+from .verification import failing_claims
 
 
 def fmt(v, kind: str = "num") -> str:
@@ -187,7 +188,7 @@ def section_verification(data, tables) -> str:
         if "error" in rep:
             lines += [f"**{key}**: verify failed: {rep['error']}", ""]
             continue
-        bad = [c for c in rep["claims"] if not c["holds"] and not c["informational"]]
+        bad = failing_claims(rep)
         verdict = "every claim holds" if rep["ok"] else "**fails**: " + ", ".join(
             f"{c['claim']} ({c['where']})" for c in bad)
         lines += [f"**{key}** ({rep['controller']} / {rep['trigger']} trigger, run `{rep['run']}`): {verdict}.", "",

@@ -3,12 +3,12 @@
 must be the sums of its columns)."""
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import SpecError
+from ..spec.loader import Sources, read_toml
+from ..spec.table import Table
 
 TRIGGERS = ("state", "time", "mixed")                   # the columns SDTF, TDTF, MTF
 TRIGGER_NAMES = {"state": "SDTF", "time": "TDTF", "mixed": "MTF"}
@@ -43,71 +43,50 @@ class Published:
                 "simulation_2": self.sim2_gains}
 
 
-def _table(data: dict, key: str, file: str) -> dict:
-    node = data
-    for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise SpecError(f"missing table or key (expected [{key}])", file=file, key=key)
-        node = node[part]
-    if not isinstance(node, dict):
-        raise SpecError(f"expected a table, got {type(node).__name__}", file=file, key=key)
-    return node
-
-
-def _number(v, file: str, key: str, *, integer: bool = False, positive: bool = True) -> float:
-    ok = isinstance(v, int) if integer else isinstance(v, (int, float))
-    if isinstance(v, bool) or not ok or not math.isfinite(float(v)) or (positive and v <= 0):
-        what = "a positive integer" if integer else "a positive number"
-        raise SpecError(f"expected {what}, got {v!r}", file=file, key=key)
-    return int(v) if integer else float(v)
-
-
-def _columns(data: dict, key: str, file: str, agents: int, *, integer: bool) -> dict:
-    t = _table(data, key, file)
-    unknown = sorted(set(t) - set(TRIGGERS))
-    if unknown:
-        raise SpecError(f"unknown column {unknown[0]!r} (expected {', '.join(TRIGGERS)})", file=file,
-                        key=f"{key}.{unknown[0]}")
+def _columns(parent: Table, name: str, agents: int, *, integer: bool) -> dict:
+    """Table ``name`` of ``parent``: one list of ``agents`` positive values per trigger column."""
+    t = parent.sub(name, required=True)
     out = {}
     for trig in TRIGGERS:
-        k = f"{key}.{trig}"
-        if trig not in t:
-            raise SpecError(f"missing column (expected {agents} values, one per agent)", file=file, key=k)
-        col = t[trig]
-        if not isinstance(col, list) or len(col) != agents:
-            raise SpecError(f"expected a list of {agents} values, one per agent, got {col!r}", file=file, key=k)
-        out[trig] = [_number(v, file, f"{k}[{i}]", integer=integer) for i, v in enumerate(col)]
+        values = t.vector(trig, agents, positive=True)
+        if integer:
+            for i, v in enumerate(t.data[trig]):
+                if isinstance(v, bool) or not isinstance(v, int):
+                    raise t.error(f"{trig}[{i}]", f"expected a positive integer, got {v!r}")
+            out[trig] = [int(v) for v in t.data[trig]]
+        else:
+            out[trig] = values.tolist()
+    t.finish()
     return out
 
 
 def load_published(path: str | Path) -> Published:
-    """Read and check the published-values file; raises SpecError naming the file and key."""
+    """Read and check the published-values file; raises SpecError naming the file and key (unknown keys
+    included: they are usually typos)."""
     path = Path(path)
     file = str(path)
     if not path.is_file():
         raise SpecError(f"published-values file '{path}' does not exist")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"cannot read file: {exc}", file=file) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"invalid TOML: {exc}", file=file) from None
-    s3 = _table(data, "section_3b", file)
-    step = _number(s3.get("step"), file, "section_3b.step")
-    t_end = _number(s3.get("t_end"), file, "section_3b.t_end")
-    agents = _number(s3.get("agents"), file, "section_3b.agents", integer=True)
-    events = _columns(data, "section_3b.events", file, agents, integer=True)
-    totals_t = _table(data, "section_3b.events_total", file)
+    root = Table(read_toml(path), "", Sources(file))
+    s3 = root.sub("section_3b", required=True)
+    step = s3.number("step", positive=True)
+    t_end = s3.number("t_end", positive=True)
+    agents = s3.integer("agents", minimum=1)
+    events = _columns(s3, "events", agents, integer=True)
+    totals_t = s3.sub("events_total", required=True)
     totals = {}
     for trig in TRIGGERS:
-        k = f"section_3b.events_total.{trig}"
-        totals[trig] = _number(totals_t.get(trig), file, k, integer=True)
+        totals[trig] = totals_t.integer(trig, minimum=1)
         if totals[trig] != sum(events[trig]):
-            raise SpecError(f"the printed total {totals[trig]} is not the sum {sum(events[trig])} of "
-                            f"section_3b.events.{trig}", file=file, key=k)
-    dmin = _columns(data, "section_3b.min_inter_event_time", file, agents, integer=False)
-    tdel = _columns(data, "section_3b.t_delta", file, agents, integer=False)
-    s2 = _table(data, "simulation_2", file)
-    gains = {k: _number(s2.get(k), file, f"simulation_2.{k}") for k in ("mu", "beta1", "beta2")}
+            raise totals_t.error(trig, f"the printed total {totals[trig]} is not the sum {sum(events[trig])} of "
+                                       f"section_3b.events.{trig}")
+    totals_t.finish()
+    dmin = _columns(s3, "min_inter_event_time", agents, integer=False)
+    tdel = _columns(s3, "t_delta", agents, integer=False)
+    s3.finish()
+    s2 = root.sub("simulation_2", required=True)
+    gains = {k: s2.number(k, positive=True) for k in ("mu", "beta1", "beta2")}
+    s2.finish()
+    root.finish()
     return Published(path=path, step=step, t_end=t_end, agents=agents, events=events, events_total=totals,
                      min_inter_event_time=dmin, t_delta=tdel, sim2_gains=gains)

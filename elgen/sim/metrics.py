@@ -31,11 +31,17 @@ def inter_event(times: np.ndarray, steps: np.ndarray | None = None, h: float | N
     return dmin, float(times[first])
 
 
+def consensus_errors(q: np.ndarray, dq: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max_i ‖q_i − q_0‖ and max_i ‖q̇_i‖ (Definition def:1's two errors) over the followers, the last but
+    one axis: q, dq (..., n, p), q0 (p,) -> two arrays of shape (...) — per sample for a trajectory (N, n, p),
+    scalars for one state (n, p)."""
+    return np.linalg.norm(q - q0, axis=-1).max(axis=-1), np.linalg.norm(dq, axis=-1).max(axis=-1)
+
+
 def final_errors(x_final: np.ndarray, q0: np.ndarray, p: int) -> tuple[float, float]:
-    """max_i ‖q_i − q_0‖ and max_i ‖q̇_i‖ at the final time."""
-    pos = np.linalg.norm(x_final[:, :p] - q0[None, :], axis=1)
-    vel = np.linalg.norm(x_final[:, p:2 * p], axis=1)
-    return float(pos.max()), float(vel.max())
+    """max_i ‖q_i − q_0‖ and max_i ‖q̇_i‖ at the final time; x_final (n, 2p) = [q_i, q̇_i] per follower."""
+    pos, vel = consensus_errors(x_final[:, :p], x_final[:, p:2 * p], q0)
+    return float(pos), float(vel)
 
 
 def event_summary(ev_agent, ev_time, ev_step, n: int, h: float | None = None) -> dict:

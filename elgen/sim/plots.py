@@ -28,7 +28,9 @@ def _title(res) -> str:
             f"status {s.get('status')}{shown}")
 
 
-def _coordinate_panels(res, axes, values, label, leader=None):
+def coordinate_panels(res, axes, values, label, leader=None):
+    """One panel per coordinate c (``axes[c]``, as many as given): ``values[:, i, c]`` of each follower shown
+    (label "agent i"), the leader's ``leader[c]`` dashed if given; y label ``label.format(coordinate name)``."""
     names = res.layout.get("coordinates", [f"q{c + 1}" for c in range(res.dof)])
     for c, ax in enumerate(axes):
         for i in _agents(res):
@@ -39,7 +41,8 @@ def _coordinate_panels(res, axes, values, label, leader=None):
         ax.grid(alpha=0.3)
 
 
-def _event_panel(res, ax):
+def event_panel(res, ax):
+    """The event raster: one row of event times per follower shown (agent 1 at the bottom)."""
     times = res.events
     shown = list(_agents(res))
     ax.eventplot([times[i] for i in shown], lineoffsets=[i + 1 for i in shown], linelengths=0.7, linewidths=0.6,
@@ -64,13 +67,13 @@ def save_plots(res, folder: Path) -> list[Path]:
 
     p = res.dof
     plt, fig, axes = _figure(p)
-    _coordinate_panels(res, axes, res.q, "{}", res.q0)
+    coordinate_panels(res, axes, res.q, "{}", res.q0)
     if res.n <= 12:
         axes[0].legend(fontsize=7, ncol=4, loc="upper right")
     save(fig, "coordinates.png")
 
     plt, fig, axes = _figure(p)
-    _coordinate_panels(res, axes, res.dq, "d{}/dt")
+    coordinate_panels(res, axes, res.dq, "d{}/dt")
     save(fig, "velocities.png")
 
     if res.mu is not None:
@@ -92,19 +95,19 @@ def save_plots(res, folder: Path) -> list[Path]:
         save(fig, "theta_hat.png")
 
     plt, fig, axes = _figure(1)
-    _event_panel(res, axes[0])
+    event_panel(res, axes[0])
     save(fig, "events.png")
 
     # the paper's figure layout: coordinates, velocities, (mu), events, top to bottom
     rows = 2 * p + (1 if res.mu is not None else 0) + 1
     plt, fig, axes = _figure(rows)
-    _coordinate_panels(res, axes[:p], res.q, "{}", res.q0)
-    _coordinate_panels(res, axes[p:2 * p], res.dq, "d{}/dt")
+    coordinate_panels(res, axes[:p], res.q, "{}", res.q0)
+    coordinate_panels(res, axes[p:2 * p], res.dq, "d{}/dt")
     if res.mu is not None:
         for i in _agents(res):
             axes[2 * p].plot(res.t, res.mu[:, i], lw=0.9)
         axes[2 * p].set_ylabel("mu_i")
         axes[2 * p].grid(alpha=0.3)
-    _event_panel(res, axes[-1])
+    event_panel(res, axes[-1])
     save(fig, "overview.png")
     return written
