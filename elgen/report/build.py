@@ -18,6 +18,7 @@ from typing import Callable
 
 from .._version import __version__
 from ..errors import ElgenError, SpecError
+from ..files import jsonable, replace_dir
 from .chosen import chosen
 from .consensus import run_consensus
 from .dense import dense_triggering, zeno_stop
@@ -97,16 +98,6 @@ def _not_a_report(folder: Path) -> str | None:
     return None
 
 
-def _install(tmp: Path, out: Path) -> None:
-    old = None
-    if out.exists():
-        old = out.parent / f".{out.name}.old-{os.getpid()}"
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 def _keep_partial(tmp: Path, out: Path, exc: BaseException) -> Path:
     (tmp / "error.txt").write_text("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
     partial = out.parent / f"{out.name}.partial"
@@ -131,7 +122,7 @@ def build_report(out: str | os.PathLike = "paper_report", *, quick: bool = False
                         key="--out") from None
     try:
         data = _build(tmp, published, specs_dir, quick, codegen_dir, say, command)
-        _install(tmp, out)
+        replace_dir(tmp, out)
     except BaseException as exc:
         if tmp.exists():
             partial = _keep_partial(tmp, out, exc)
@@ -223,7 +214,6 @@ def _build(tmp: Path, published, specs_dir: Path, quick: bool, codegen_dir, say,
     data["timings"] = {"total_s": time.perf_counter() - t_start,
                        "runs_s": sum(o.wall_s for o in outcomes.values()),
                        "simulation_s": sum(o.summary["wall_time_s"] for o in outcomes.values() if o.ok)}
-    from ..cli.common import jsonable
     (tmp / "report.json").write_text(json.dumps(jsonable(data), indent=1) + "\n")
     (tmp / "report.md").write_text(write_markdown(data, tables))
     return data
