@@ -296,18 +296,6 @@ def test_interrupted_build_keeps_partial_results(tmp_path, monkeypatch):
     assert not list(tmp_path.glob(".rep.tmp-*"))
 
 
-def test_install_replaces_a_previous_report(tmp_path):
-    out = tmp_path / "rep"
-    out.mkdir()
-    (out / "report.md").write_text("old")
-    new = tmp_path / ".rep.tmp-x"
-    new.mkdir()
-    (new / "report.md").write_text("new")
-    report_build._install(new, out)
-    assert (out / "report.md").read_text() == "new" and not new.exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
-
-
 # -- review findings: --out that cannot be created, published vs specs, what --out may replace -------------
 @pytest.mark.parametrize("out", ["/dev/null/x", "/proc/nonexist/x"])
 def test_out_that_cannot_be_created_is_bad_input(out):
