@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import elgen
-from conftest import PAPER
+from conftest import PAPER, run_cli
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
@@ -67,3 +67,14 @@ def test_hash_covers_compiler_flags(tmp_path, monkeypatch):
     b = elgen.codegen(spec, out=tmp_path)
     assert b.hash != a.hash and not b.cached and b.library != a.library
     assert "-DELGEN_TEST_FLAG" in json.loads((b.folder / "build.json").read_text())["compiler"]["cflags"]
+
+
+def test_codegen_says_when_it_compiles(tmp_path):
+    """A first build prints one 'compiling ...' line on stderr (it takes seconds); a cached one is quiet;
+    stdout keeps only the results."""
+    spec = PAPER / "one_link_mixed.toml"
+    first = run_cli("codegen", spec, "--out", tmp_path)
+    assert first.code == 0, first
+    assert "compiling one_link_mixed-" in first.err and "compiling" not in first.out
+    again = run_cli("codegen", spec, "--out", tmp_path)
+    assert again.code == 0 and "compiling" not in again.err and "reused cached build" in again.out

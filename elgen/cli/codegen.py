@@ -1,7 +1,7 @@
 """``elgen codegen SPEC [--out DIR]``: generate and compile the spec's agent library (cached by content hash)."""
 from __future__ import annotations
 
-from .common import add_spec_argument, load, print_json
+from .common import add_spec_argument, load, print_json, say
 
 
 def register(sub) -> None:
@@ -19,7 +19,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..codegen import codegen
     spec = load(args)
-    b = codegen(spec, out=args.out)
+    b = codegen(spec, out=args.out, say=say)
     info = {"spec": spec.name, "folder": str(b.folder), "library": str(b.library), "header": str(b.folder / "elgen.h"),
             "hash": b.hash, "cached": b.cached, "build_time_s": b.build_time_s, "layout": b.layout}
     if args.json:

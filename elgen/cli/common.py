@@ -23,6 +23,11 @@ def load(args: argparse.Namespace):
     return load_spec(Path(args.spec), args.overrides)
 
 
+def say(message: str) -> None:
+    """A progress line on stderr (stdout stays for results and --json)."""
+    print(f"elgen: {message}", file=sys.stderr, flush=True)
+
+
 def print_json(obj: Any) -> None:
     json.dump(jsonable(obj), sys.stdout, indent=2)
     sys.stdout.write("\n")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .common import add_spec_argument, load, print_json, print_table
+from .common import add_spec_argument, load, print_json, print_table, say
 
 FAILED = ("diverged", "zeno_suspected", "step_limit", "event_limit")
 
@@ -41,7 +41,7 @@ def run(args) -> int:
     spec = load(args)
     if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
         raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
-    b = codegen(spec, out=args.codegen_dir)
+    b = codegen(spec, out=args.codegen_dir, say=say)
     res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True)
     folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
     folder = res.save(folder, plots=not args.no_plots)

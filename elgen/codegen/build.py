@@ -152,8 +152,9 @@ def _complete(folder: Path, digest: str) -> dict | None:
     return meta
 
 
-def codegen(spec, out: str | os.PathLike | None = None) -> Build:
-    """Generate and compile ``spec``'s agent library (or reuse the cached one). Raises BuildError."""
+def codegen(spec, out: str | os.PathLike | None = None, say=None) -> Build:
+    """Generate and compile ``spec``'s agent library (or reuse the cached one). Raises BuildError.
+    ``say``: a callable given one line before a compilation starts (e.g. print to stderr)."""
     t0 = time.perf_counter()
     law = law_for_spec(spec)
     agent = spec.agent
@@ -180,6 +181,8 @@ def codegen(spec, out: str | os.PathLike | None = None) -> Build:
             with FileLock(str(root / f".{sname}-{digest}.lock"), timeout=900):
                 meta = _complete(folder, digest)
                 if meta is None:
+                    if say is not None:
+                        say(f"compiling {folder.name} with {compiler.command[0]} (not cached yet; a few seconds)")
                     meta = _compile(spec, law, layout, compiler, tmp, digest, sname)
                     if folder.exists():
                         shutil.rmtree(folder, ignore_errors=True)

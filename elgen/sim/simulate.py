@@ -92,7 +92,8 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
     elif overrides:
         spec = spec.with_overrides(overrides)
     spec.require("controller", "trigger", "initial")
-    b = build if build is not None else codegen(spec, out=codegen_dir)
+    say = (lambda m: print(f"elgen: {m}", file=sys.stderr, flush=True)) if progress is True else None
+    b = build if build is not None else codegen(spec, out=codegen_dir, say=say)
     from ..control import law_for_spec
     law = b.law if b.law is not None else law_for_spec(spec)
     s = settings_for(spec, law, method, t_end)
