@@ -50,11 +50,11 @@ from ..errors import BuildError
 from . import cache
 from .cache import DEFAULT_ROOT, ENV_ROOT, root_folder  # noqa: F401  (root_folder: public here too)
 from .compiler import CFLAGS, Compiler, find_compiler, model_cflags
-from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, rhs_uses_sums, structure_prefix, structures_header,
-                       work_sizes, write_sources)
+from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_block, fast_functions, rhs_uses_sums,
+                       structure_prefix, structures_header, work_sizes, write_sources)
 
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_controller.h", "elgen_controller.c")
-ABI_VERSION = 5
+ABI_VERSION = 6
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
 _LOADED: dict[str, ctypes.CDLL] = {}
 
@@ -243,7 +243,19 @@ def build_layout(spec, laws) -> dict:
             "npar": max(lw.npar for lw in laws), "nk": max(lw.nk for lw in laws)}
 
 
-def structure_key(spec, compiler: Compiler) -> str:
+FAST_MAX_INSTRUCTIONS = 20000   # larger closed loops get no fast path: its second copy would double their compile time
+
+
+def fast_zero_parameters(spec) -> set[int]:
+    """The parameters a one-structure build's fast path takes as 0 (every follower has 0 there, e.g. g0);
+    none for a mixed fleet. Other parameter values stay runtime inputs of the fast path too."""
+    if spec.mixed:
+        return set()
+    table = np.atleast_2d(np.asarray(spec.agent_spec.parameter_table, float))
+    return {j for j in range(table.shape[1]) if np.all(table[:, j] == 0.0)}
+
+
+def structure_key(spec, compiler: Compiler, specialize: bool = True) -> str:
     """What the generated code and the build folder's name are made from (numbers such as gains, parameter
     values, the network and the initial state are runtime inputs; the agent table is kept whole, which only
     errs on the side of a miss)."""
@@ -251,6 +263,8 @@ def structure_key(spec, compiler: Compiler) -> str:
              "controller": spec.controller.kind, "trigger": spec.trigger.kind, "elgen": __version__,
              "sources": _elgen_sources_digest(), "casadi": ca.__version__, "sympy": _version("sympy"),
              "numpy": np.__version__, "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT}
+    if specialize:                               # the fast path's built-in parameter values
+        parts["fast_zero"] = sorted(fast_zero_parameters(spec))
     if spec.trigger.kind == "custom":            # a custom rule's expressions and constants' names
         parts["trigger_rule"] = [spec.trigger.f, spec.trigger.deta, [nm for nm, _ in spec.trigger.parameters]]
     if len(spec.groups) > 1:                     # follower groups: each group's table, count and URDF
@@ -307,17 +321,38 @@ def _found(spec, law, folder: Path, meta: dict, t0: float, laws: tuple = ()) -> 
                  laws=laws)
 
 
-def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: bool = True) -> Build:
+def _fast_path(spec, law, specialize: bool) -> tuple[list, str, dict]:
+    """(fast functions, their C block, what build.json records) of a one-structure build."""
+    if not specialize:
+        return [], "", {"none": "not asked for (specialize=False)"}
+    if law is None:
+        return [], "", {"none": "a mixed fleet (one structure per group): the general functions only"}
+    sizes = [law.rhs.n_instructions(), law.hold.n_instructions(), law.trigger.n_instructions()]
+    if sum(sizes) > FAST_MAX_INSTRUCTIONS:
+        return [], "", {"none": f"the closed loop has {sum(sizes)} instructions (fast path up to "
+                                f"{FAST_MAX_INSTRUCTIONS}: a second copy would double the compile time)"}
+    zero = fast_zero_parameters(spec)
+    fns, counts = fast_functions(law, zero)
+    names = spec.agent.param_names
+    info = {"zero_parameters": [names[j] for j in sorted(zero)], "functions": counts}
+    return fns, fast_block(zero, law.npar, fns), info
+
+
+def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: bool = True,
+            specialize: bool = True) -> Build:
     """Generate and compile ``spec``'s agent library (or reuse the cached one). Raises BuildError.
     ``say``: a callable given one line before a compilation starts (e.g. print to stderr); a damaged cache
     entry that is rebuilt, or a cache folder that cannot be written, is reported through it (else on stderr).
     ``with_law=False``: a build found through the structure index comes without the symbolic AgentLaw
-    (``Build.law`` None), which saves building the model; callers that need the law pass True."""
+    (``Build.law`` None), which saves building the model; callers that need the law pass True.
+    ``specialize``: also generate the fast path (the closed loop with the parameters every follower shares
+    built in; the driver takes it when the problem's parameters are those; bit-identical results); a build
+    made for other parameter values, or without it, runs the general functions."""
     t0 = time.perf_counter()
     spec.require("controller", "trigger")
     compiler = find_compiler()
     root = root_folder(out)
-    key = structure_key(spec, compiler)
+    key = structure_key(spec, compiler, specialize)
     if not with_law:
         found = _indexed(spec, root, key, t0)
         if found is not None:
@@ -327,6 +362,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
     agents = [spec.group_model(g[0]) for g in spec.structures] if spec.mixed else [spec.agent]
     law = None if spec.mixed else laws[0]
     layout = build_layout(spec, laws)
+    fast, fast_c, fast_info = _fast_path(spec, law, specialize)
     tmp, why = _work_folder(root)
     build_root = root
     if tmp is None:
@@ -336,7 +372,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
             raise BuildError(f"cannot write to the cache folder {root} ({why}) nor to the temporary folder "
                              f"{build_root} ({why2}); set --out / $ELGEN_CODEGEN_DIR to a writable folder")
     try:
-        write_sources(list(laws), agents, str(tmp))
+        write_sources(list(laws), agents, str(tmp), fast, fast_c)
         agent_c = (tmp / f"{AGENT_SOURCE}.c").read_text()
         model_c = (tmp / f"{MODEL_SOURCE}.c").read_text()
         digest = content_hash(agent_c, layout, compiler, model_c)
@@ -359,7 +395,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
                 _tell(say, f"the cached build {folder} is damaged ({problem}); rebuilding it")
             elif say is not None:
                 say(f"compiling {entry} with {compiler.command[0]} (not cached yet; a few seconds)")
-            meta = _compile(spec, laws, agents, layout, compiler, tmp, digest, sname)
+            meta = _compile(spec, laws, agents, layout, compiler, tmp, digest, sname, fast_info)
             cache.replace_folder(tmp, folder)
             tmp = None
             cache.touch_last_used(folder)
@@ -374,7 +410,8 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, digest: str, sname: str) -> dict:
+def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, digest: str, sname: str,
+             fast_info: dict | None = None) -> dict:
     for f in CSRC_FILES:
         (tmp / f).write_text(_csrc(f))
     (tmp / "elgen.h").write_text(_header(spec, laws, digest))
@@ -401,7 +438,7 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     meta = {"name": spec.name, "hash": digest, "library": lib, "layout": layout, "elgen_version": __version__,
             "casadi_version": ca.__version__, "compiler": compiler.identity(), "abi": ABI_VERSION,
             "compile_time_s": compile_s, "model_cflags": list(model_flags), "built_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "built_from": str(spec.path) if spec.path else spec.name}
+            "built_from": str(spec.path) if spec.path else spec.name, "fast_path": fast_info or {}}
     meta["checksums"] = cache.checksums(tmp, [p.name for p in tmp.iterdir() if p.is_file()])
     cache.write_json_atomic(tmp / cache.META, meta)
     return meta

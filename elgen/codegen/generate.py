@@ -1,6 +1,8 @@
 """C generation for one agent: the AgentLaw's functions and the model functions, by CasADi's CodeGenerator."""
 from __future__ import annotations
 
+import re
+
 import casadi as ca
 
 from ..control import AgentLaw
@@ -111,18 +113,79 @@ def _is_hot(name: str) -> bool:
     return any(name == h or (name.startswith("elgen_s") and name.endswith(h[len("elgen"):])) for h in HOT_FUNCTIONS)
 
 
-def write_sources(laws, agents, folder: str) -> None:
+FAST_FUNCTIONS = ("elgen_rhs", "elgen_hold", "elgen_trigger")    # what the driver calls on its fast path
+
+
+def fast_functions(law: AgentLaw, zero: set[int]) -> tuple[list[ca.Function], dict]:
+    """The driver's fast path (elgen/codegen/specialize.py): elgen_rhs_fast, elgen_hold_fast, elgen_trigger_fast
+    with the parameter entries ``zero`` built in as 0 and the parameter arithmetic taken out into
+    elgen_<name>_fast_pc(par) -> pc; and what build.json records of them."""
+    from .specialize import specialize
+    out, info = [], {}
+    for f in (law.rhs, law.hold, law.trigger):
+        sp = specialize(f, zero, f.name() + "_fast")
+        out += [sp.fast, sp.pc]
+        info[f.name()] = {"instructions": sp.n_general, "fast_instructions": sp.n_fast, "hoisted": sp.npc,
+                          "hoisted_instructions": sp.pc.n_instructions()}
+    return out, info
+
+
+def fast_block(zero: set[int], npar: int, fast: list[ca.Function]) -> str:
+    """C appended to elgen_agent.c with the fast functions: their sizes and which entries of par they take as 0
+    (the driver takes the fast path when those are +0.0 for every follower)."""
+    mask = ", ".join("1" if j in zero else "0" for j in range(npar)) or "0"
+    npc = {f.name()[len("elgen_"):-len("_fast")]: f.size1_in(f.name_in().index("pc"))
+           for f in fast if f.name().endswith("_fast") and "pc" in f.name_in()}
+    lines = ["", "/* The fast path (elgen/codegen/specialize.py): elgen_rhs_fast, elgen_hold_fast and elgen_trigger_fast",
+             "   compute what elgen_rhs, elgen_hold and elgen_trigger compute, bit for bit, with the par entries marked",
+             "   here fixed to 0 and their parameter arithmetic done once per follower by elgen_<name>_fast_pc(par) -> pc.",
+             "   The driver calls them when those entries are +0.0 for every follower, else the general ones. */",
+             "#define ELGEN_FAST_PATH 1",
+             f"#define ELGEN_FAST_SZ_ARG {max(f.sz_arg() for f in fast)}",
+             f"#define ELGEN_FAST_SZ_RES {max(f.sz_res() for f in fast)}"]
+    lines += [f"#define ELGEN_FAST_NPC_{k.upper()} {max(v, 1)}" for k, v in sorted(npc.items())]
+    lines += [f"static const unsigned char elgen_fast_zero[{max(npar, 1)}] = {{{mask}}};", ""]
+    return "\n".join(lines)
+
+
+def write_sources(laws, agents, folder: str, fast: list[ca.Function] | None = None, fast_c: str = "") -> None:
     """Write elgen_agent.c/.h (hot) and elgen_model.c/.h (the rest) into ``folder``: one AgentLaw and model,
-    or one per structure of a mixed build (lists)."""
+    or one per structure of a mixed build (lists). ``fast``: the specialised hot functions of a one-structure
+    build (fast_functions), added to elgen_agent.c with ``fast_c`` (fast_block) after them."""
     if isinstance(laws, AgentLaw):
         laws, agents = [laws], [agents]
     fs = fleet_functions(laws, agents)
-    for source, functions in ((AGENT_SOURCE, [f for f in fs if _is_hot(f.name())]),
+    for source, functions in ((AGENT_SOURCE, [f for f in fs if _is_hot(f.name())] + list(fast or [])),
                               (MODEL_SOURCE, [f for f in fs if not _is_hot(f.name())])):
         cg = code_generator(source)
         for f in functions:
             cg.add(f)
         cg.generate(folder.rstrip("/") + "/")
+    if fast:
+        path = f"{folder.rstrip('/')}/{AGENT_SOURCE}.c"
+        with open(path) as fh:
+            text = fh.read()
+        with open(path, "w") as fh:
+            fh.write(_without_null_checks(text, [f.name() for f in fast if f.name().endswith("_fast")]) + fast_c)
+
+
+_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
+
+
+def _without_null_checks(text: str, names: list[str]) -> str:
+    """The bodies of the fast functions ``names`` without CasADi's checks for absent (NULL) arguments and
+    results: the driver always passes every one, and the checks cost a branch per entry."""
+    out, pos = [], 0
+    for name in names:
+        start = text.find(f"/* {name}:(", pos)
+        end = text.find("\n}\n", start)
+        if start < 0 or end < 0:
+            raise RuntimeError(f"generated code: the body of {name} not found")
+        body = _RES.sub("", _ARG.sub(r"arg[\1][\2]", text[start:end]))
+        out += [text[pos:start], body]
+        pos = end
+    return "".join(out) + text[pos:]
 
 
 STRUCTURE_FIELDS = ("rhs", "hold", "trigger", "ctrl_rate")

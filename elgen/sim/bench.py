@@ -107,7 +107,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
 
     # 1b. the roofline: the same run by a hand-written C program (sim2_hand.c), timed in this run
     from .bench_roofline import measure as measure_roofline
-    results["roofline"] = measure_roofline(repeat=max(repeat, 5))
+    results["roofline"] = measure_roofline(repeat=max(repeat, 9))
 
     # 2. plain NumPy, same algorithm, shorter horizon
     model = NumpyModel.from_agent(spec2.agent)
@@ -300,7 +300,7 @@ def print_table(r: dict) -> None:
     print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s, by the hand-written C program (sim2_hand.c, same "
           f"compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} (target <= 1.2); "
           f"events {rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ "
-          f"by {rf['max_final_state_difference']:.1e}" + (f"; fast path: {rf['fast_path']}" if "fast_path" in rf else ""))
+          f"by {rf['max_final_state_difference']:.1e}; elgen's fast path: {rf['fast_path']}")
     print()
     rows = [[s["n"], s["edges"], s["steps"], f"{s['wall_s']:.3f}", f"{s['per_agent_step_ns']:.1f}",
              f"{s['per_edge_agent_step_ns']:.1f}", s["events"], s["status"]] for s in r["scaling"]]

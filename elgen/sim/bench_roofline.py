@@ -72,4 +72,5 @@ def measure(repeat: int = 5) -> dict:
     e, hnd = min(elgen_walls), min(hand_walls)
     return {"elgen_s": e, "hand_s": hnd, "ratio": e / hnd, "elgen_runs_s": elgen_walls, "hand_runs_s": hand_walls,
             "events_elgen": len(ev_elgen) - 5, "events_hand": len(ev_hand) - 5, "same_events": first_diff is None,
-            "first_differing_event": first_diff, "max_final_state_difference": x_diff}
+            "first_differing_event": first_diff, "max_final_state_difference": x_diff,
+            "fast_path": bool(res.summary.get("fast_path"))}

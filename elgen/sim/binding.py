@@ -45,7 +45,7 @@ class Result(ctypes.Structure):
                 ("ev_agent", P_int), ("ev_time", P_dbl), ("ev_step", P_int), ("ev_delivery", P_dbl),
                 ("n_events", c_int), ("n_lost", c_int),
                 ("x_final", P_dbl), ("tau_final", P_dbl), ("mem_final", P_dbl),
-                ("steps", c_int), ("rejected", c_int), ("t_final", c_dbl), ("status", c_int),
+                ("steps", c_int), ("rejected", c_int), ("fast_path", c_int), ("t_final", c_dbl), ("status", c_int),
                 ("status_agent", c_int), ("status_time", c_dbl), ("progress_t", c_dbl), ("stop", c_int),
                 ("message", ctypes.c_char * 256)]
 
@@ -105,6 +105,7 @@ class RawRun:
     status_time: float
     message: str
     wall_time_s: float
+    fast_path: bool = False      # the run took the build's fast path (elgen/codegen/specialize.py)
 
 
 def _ptr(a: np.ndarray, kind):
@@ -215,4 +216,4 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   x_final=x_final, tau_final=tau_final, mem_final=mem_final[:, :nm].copy(), steps=int(res.steps),
                   rejected=int(res.rejected), t_final=float(res.t_final), status=status,
                   status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
-                  wall_time_s=wall)
+                  wall_time_s=wall, fast_path=bool(res.fast_path))

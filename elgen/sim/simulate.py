@@ -143,6 +143,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         "rejected_steps": raw.rejected, "output_step": s.out_dt, "consensus_tol": tol,
         "rtol": s.rtol if s.method == "dopri5" else None, "atol": s.atol if s.method == "dopri5" else None,
         "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
+        "fast_path": raw.fast_path,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     from .metrics import consensus_time

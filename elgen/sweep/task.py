@@ -65,7 +65,9 @@ def structure_key(spec: Spec) -> str:
 
 
 def build_for(spec: Spec, codegen_dir: str | None):
-    """(Build, source): source is 'reused' (this process has it), 'found' (in the codegen folder) or 'compiled'."""
+    """(Build, source): source is 'reused' (this process has it), 'found' (in the codegen folder) or 'compiled'.
+    A reused build made for other parameter values runs a sample on its general functions where its fast
+    path does not apply (a parameter the build has as 0 is not 0 here): the same results."""
     from ..codegen import codegen, root_folder
     key = (str(root_folder(codegen_dir)), structure_key(spec))
     b = _BUILDS.get(key)

@@ -44,7 +44,7 @@ typedef struct {
   elgen_work_fn rhs_work, hold_work, trigger_work, ctrl_rate_work;
 } elgen_structure;
 
-#define ELGEN_ABI_VERSION 5
+#define ELGEN_ABI_VERSION 6
 
 /* methods */
 #define ELGEN_RK4 0
@@ -132,6 +132,7 @@ typedef struct {
   double* mem_final;
   /* statistics and status */
   elgen_int steps, rejected;
+  elgen_int fast_path;       /* 1: the run took the build's fast path (its built-in parameter values) */
   double t_final;
   elgen_int status;          /* ELGEN_OK, ...                          */
   elgen_int status_agent;    /* agent concerned (0-based) or -1        */

@@ -36,6 +36,25 @@
 #define ANX(i) NX
 #define FN(i, name) elgen_##name
 #endif
+/* The fast path of a one-structure build (ELGEN_FAST_PATH, from elgen_agent.c): the hot functions with some
+   parameters fixed to 0 and their parameter and gain arithmetic done once per follower (ws->pc_*), used when
+   the problem's par is +0.0 at those entries for every follower. */
+/* FAST_CALL(name, args..., res...): on the fast path, the call with its argument and result arrays on the
+   stack (the compiler keeps them in registers once the function is inlined), and return. */
+#if defined(ELGEN_FAST_PATH) && !ELGEN_MIXED
+#define FAST_PATH 1
+#define FAST_CALL(name, ARGS, RES)                                    \
+  if (ws->fast) {                                                     \
+    const casadi_real* a_[ELGEN_FAST_SZ_ARG] = ARGS;                  \
+    casadi_real* r_[ELGEN_FAST_SZ_RES] = RES;                         \
+    elgen_##name##_fast(a_, r_, ws->iw, ws->w, 0);                    \
+    return;                                                           \
+  }
+#else
+#define FAST_PATH 0
+#define FAST_CALL(name, ARGS, RES)
+#endif
+#define LIST(...) {__VA_ARGS__}
 
 int elgen_abi_version(void) { return ELGEN_ABI_VERSION; }
 
@@ -86,6 +105,8 @@ typedef struct {
   elgen_int period_steps;           /* rk4: triggers every period_steps steps (1: every step) */
   double xi[NX + 1];                /* scratch agent state */
   int stop;                         /* status set, stop the run */
+  int fast;                         /* the fast path's functions (FAST_CALL) */
+  double *pc_rhs, *pc_hold, *pc_trigger;   /* (n, ELGEN_FAST_NPC_*) their parameter values per follower */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -101,6 +122,8 @@ static void set_status(ws_t* ws, int status, elgen_int agent, double t, const ch
 /* agent function calls                                                                        */
 static void call_rhs(ws_t* ws, const double* x, const double* sq, const double* sv, const double* tau,
                      elgen_int i, const double* t, double* xdot) {
+  FAST_CALL(rhs, LIST(x, sq, sv, tau, ws->pc_rhs + i * ELGEN_FAST_NPC_RHS, ws->pb->gains + KO(i), ws->mem + i * NM, t),
+            LIST(xdot))
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv; ws->arg[3] = tau;
   ws->arg[4] = ws->pb->par + PO(i); ws->arg[5] = ws->pb->gains + KO(i);
   ws->arg[6] = ws->mem + i * NM; ws->arg[7] = t;           /* (a trigger's η: its rate uses m and t) */
@@ -109,13 +132,15 @@ static void call_rhs(ws_t* ws, const double* x, const double* sq, const double* 
 }
 
 static void call_hold(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i) {
+  FAST_CALL(hold, LIST(x, sq, sv, ws->pc_hold + i * ELGEN_FAST_NPC_HOLD, ws->pb->gains + KO(i)),
+            LIST(ws->tau + i * P, ws->mem + i * NM))
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv;
   ws->arg[3] = ws->pb->par + PO(i); ws->arg[4] = ws->pb->gains + KO(i);
   ws->resp[0] = ws->tau + i * P; ws->resp[1] = ws->mem + i * NM;
   FN(i, hold)(ws->arg, ws->resp, ws->iw, ws->w, 0);
 }
 
-static double call_trigger(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i, double t) {
+static double trigger_general(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i, double t) {
   double f = 0.0;
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv; ws->arg[3] = ws->mem + i * NM; ws->arg[4] = &t;
   ws->arg[5] = ws->pb->par + PO(i); ws->arg[6] = ws->pb->gains + KO(i);
@@ -124,22 +149,38 @@ static double call_trigger(ws_t* ws, const double* x, const double* sq, const do
   return f;
 }
 
+static double call_trigger(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i, double t) {
+#if FAST_PATH
+  if (ws->fast) {
+    double f = 0.0;
+    const casadi_real* a_[ELGEN_FAST_SZ_ARG] = {x, sq, sv, ws->mem + i * NM, &t,
+                                                ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER, ws->pb->gains + KO(i)};
+    casadi_real* r_[ELGEN_FAST_SZ_RES] = {&f};
+    elgen_trigger_fast(a_, r_, ws->iw, ws->w, 0);
+    return f;
+  }
+#endif
+  return trigger_general(ws, x, sq, sv, i, t);
+}
+
 /* s_q,i = sum_j a_ij (q_i - q_j), s_v,i = sum_j a_ij (dq_i - dq_j); j = 0 is the leader (q0, dq = 0) */
 static void neighbour_sums(ws_t* ws, const double* X, elgen_int i, double* sq, double* sv) {
   const elgen_problem* pb = ws->pb;
   const double* xi = X + XO(i);
+  double aq[P], av[P];              /* locals: the compiler cannot rule out that sq, sv alias X */
   int c;
-  for (c = 0; c < P; ++c) { sq[c] = 0.0; sv[c] = 0.0; }
+  for (c = 0; c < P; ++c) { aq[c] = 0.0; av[c] = 0.0; }
   for (elgen_int k = pb->indptr[i + 1]; k < pb->indptr[i + 2]; ++k) {
     elgen_int j = pb->indices[k];
     double a = pb->weights[k];
     if (j == 0) {
-      for (c = 0; c < P; ++c) { sq[c] += a * (xi[c] - pb->q0[c]); sv[c] += a * xi[P + c]; }
+      for (c = 0; c < P; ++c) { aq[c] += a * (xi[c] - pb->q0[c]); av[c] += a * xi[P + c]; }
     } else {
       const double* xj = X + XO(j - 1);
-      for (c = 0; c < P; ++c) { sq[c] += a * (xi[c] - xj[c]); sv[c] += a * (xi[P + c] - xj[P + c]); }
+      for (c = 0; c < P; ++c) { aq[c] += a * (xi[c] - xj[c]); av[c] += a * (xi[P + c] - xj[P + c]); }
     }
   }
+  for (c = 0; c < P; ++c) { sq[c] = aq[c]; sv[c] = av[c]; }
 }
 
 static void all_sums(ws_t* ws, const double* X) {
@@ -842,6 +883,7 @@ static void ws_free(ws_t* ws) {
     for (elgen_int i = 0; i < ws->n; ++i) { free(ws->pend_t[i]); free(ws->pend_tau[i]); free(ws->pend_seq[i]); }
   free(ws->pend_t); free(ws->pend_tau); free(ws->pend_seq); free(ws->pend_n); free(ws->pend_cap);
   free(ws->seq); free(ws->applied_seq); free(ws->tau_tmp); free(ws->blocked_until);
+  free(ws->pc_rhs); free(ws->pc_hold); free(ws->pc_trigger);
   memset(ws, 0, sizeof *ws);
 }
 
@@ -869,6 +911,30 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
   elgen_trigger_work(&a, &r, &iw, &w);
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+#ifdef ELGEN_FAST_PATH
+  elgen_rhs_fast_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_hold_fast_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_trigger_fast_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_rhs_fast_pc_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_hold_fast_pc_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_trigger_fast_pc_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  {
+    static const double zero = 0.0;
+    ws->fast = 1;                   /* the entries built in as 0 are +0.0 for every follower */
+    for (elgen_int i = 0; i < pb->n && ws->fast; ++i)
+      for (int j = 0; j < NPAR; ++j)
+        if (elgen_fast_zero[j] && memcmp(&pb->par[i * NPAR + j], &zero, sizeof(double)) != 0) {
+          ws->fast = 0;
+          break;
+        }
+  }
+#endif
 #endif
 
   const elgen_int n = pb->n, len = pb->nx * (ELGEN_MIXED ? 1 : n);
@@ -948,13 +1014,37 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   }
   for (elgen_int i = 0; i < n; ++i) ws->bucket[i] = -1;
   memcpy(ws->X, pb->x0, sizeof(double) * len);
+#if FAST_PATH
+  if (ws->fast) {                   /* each follower's parameter arithmetic, once */
+    ws->pc_rhs = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_RHS), sizeof(double));
+    ws->pc_hold = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_HOLD), sizeof(double));
+    ws->pc_trigger = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_TRIGGER), sizeof(double));
+    if (!ws->pc_rhs || !ws->pc_hold || !ws->pc_trigger) {
+      snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
+      res->status = ELGEN_NO_MEMORY;
+      ws_free(ws);
+      return 0;
+    }
+    for (elgen_int i = 0; i < n; ++i) {
+      ws->arg[0] = pb->par + PO(i);
+      ws->arg[1] = pb->gains + KO(i);
+      ws->resp[0] = ws->pc_rhs + i * ELGEN_FAST_NPC_RHS;
+      elgen_rhs_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+      ws->resp[0] = ws->pc_hold + i * ELGEN_FAST_NPC_HOLD;
+      elgen_hold_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+      ws->resp[0] = ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER;
+      elgen_trigger_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+    }
+  }
+  res->fast_path = ws->fast;
+#endif
   return 1;
 }
 
 static void reset_result(elgen_result* res) {
   res->n_out = 0; res->n_events = 0; res->steps = 0; res->rejected = 0; res->n_lost = 0;
   res->status = ELGEN_OK; res->status_agent = -1; res->status_time = 0.0; res->message[0] = 0;
-  res->t_final = 0.0; res->progress_t = 0.0;
+  res->t_final = 0.0; res->progress_t = 0.0; res->fast_path = 0;
 }
 
 int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
