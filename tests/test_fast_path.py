@@ -42,6 +42,29 @@ def test_gravity_times_zero_drops_out_and_parameter_arithmetic_is_hoisted():
     assert rhs["fast_instructions"] < with_gravity["functions"]["elgen_rhs"]["fast_instructions"]
 
 
+def test_time_only_values_are_computed_once_per_instant_and_shared():
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml")
+    trig = elgen.codegen(spec).meta["fast_path"]["functions"]["elgen_trigger"]
+    assert trig["time_shared"] == 1 and trig["time_instructions"] > 0     # ω(t) = 1.8 exp(−0.2 t)
+    assert trig["fast_instructions"] <= trig["instructions"] - 4          # (−0.2 t, exp, 1.8 ·, …) left the call
+
+
+@pytest.mark.parametrize("method", ["rk4", "dopri5"])
+@pytest.mark.parametrize("overrides", [
+    ["trigger.omega.scale=[1.8, 1.8, 2.5, 2.5, 1.8]"],                  # three sources of ω(t), one shared
+    ["trigger.kind=dynamic", "trigger.lambda=1", "trigger.theta=4",
+     "trigger.omega.rate=[0.2, 0.3, 0.3, 0.2, 0.2]"],   # ω(t) in the rate of η too
+])
+def test_shared_time_values_per_follower_bit_for_bit(method, overrides):
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml", overrides)
+    fast = elgen.codegen(spec)
+    a = elgen.simulate(spec, build=fast, method=method, t_end=3.0)
+    g = elgen.simulate(spec, build=elgen.codegen(spec, specialize=False), method=method, t_end=3.0)
+    assert a.summary["fast_path"] and len(a.events_time) > 20 and same_run(a, g)
+    if "trigger.kind=dynamic" in overrides:
+        assert fast.meta["fast_path"]["functions"]["elgen_rhs"]["time_shared"] > 0
+
+
 def test_changed_masses_reuse_the_build_on_its_fast_path():
     spec = elgen.load_spec(PAPER / "sim2_directed.toml")
     b = elgen.codegen(spec)
@@ -102,3 +125,14 @@ def test_specialize_folds_exactly_and_keeps_the_order_of_operations():
         want = [float(r) for r in f(v, [0.1, 3.0, 0.0])]
         got = [float(r) for r in sp.fast(v, pc)]
         assert want == got                           # bit for bit: (0.1 x) 3 is not re-associated to 0.3 x
+
+
+def test_specialize_takes_out_the_time_only_values():
+    x, t, c = ca.SX.sym("x"), ca.SX.sym("t"), ca.SX.sym("c")
+    f = ca.Function("f", [x, t, c], [x * x - 1.8 * ca.exp(-(c * t)) + t * x], ["x", "t", "par"], ["f"])
+    sp = specialize(f, set(), "f_fast")
+    assert sp.ntt == 2 and sp.fast.name_in() == ["x", "tt", "pc"] and "exp" not in str(sp.fast)  # ω(t) and t
+    pc = sp.pc([0.2], [])
+    for v, tv in np.random.default_rng(5).uniform(-3, 3, (200, 2)):
+        tt = sp.tt(tv, pc)
+        assert float(sp.fast(v, tt, pc)) == float(f(v, tv, 0.2))

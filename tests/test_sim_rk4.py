@@ -116,3 +116,19 @@ def test_rk4_matches_reference_three_link_adaptive_with_gravity():
     assert spec.agent.dof == 3 and spec.agent.has_gravity
     res, ref = compare(spec, 0.1)
     assert sum(len(e) - 1 for e in ref.event_steps) > 0
+
+
+@pytest.mark.parametrize("bound,message", [(1e6, "exceeds divergence_bound"), (float("inf"), "non-finite state")])
+def test_state_check_catches_growth_and_overflow_even_with_an_infinite_bound(monkeypatch, bound, message):
+    """The driver's one-comparison state check: |x| > bound, and ±inf/NaN when the bound itself is infinite
+    (only a C caller can pass that; the spec asks for a finite number)."""
+    import dataclasses
+    import importlib
+    sim = importlib.import_module("elgen.sim.simulate")
+    settings_for = sim.settings_for
+    monkeypatch.setattr(sim, "settings_for",
+                        lambda *a, **k: dataclasses.replace(settings_for(*a, **k), divergence_bound=bound))
+    spec = elgen.load_spec(PAPER / "one_link_mixed.toml", ["agent.parameters.J=-0.3"])   # unstable: m l^2 + J < 0
+    res = elgen.simulate(spec)
+    assert res.status == "diverged" and message in res.summary["message"]
+    assert np.all(np.isfinite(res.x_final))                          # the last good state is kept

@@ -124,9 +124,11 @@ def fast_functions(law: AgentLaw, zero: set[int]) -> tuple[list[ca.Function], di
     out, info = [], {}
     for f in (law.rhs, law.hold, law.trigger):
         sp = specialize(f, zero, f.name() + "_fast")
-        out += [sp.fast, sp.pc]
+        out += [sp.fast, sp.pc] + ([sp.tt] if sp.tt is not None else [])
         info[f.name()] = {"instructions": sp.n_general, "fast_instructions": sp.n_fast, "hoisted": sp.npc,
                           "hoisted_instructions": sp.pc.n_instructions()}
+        if sp.tt is not None:
+            info[f.name()].update(time_shared=sp.ntt, time_instructions=sp.tt.n_instructions())
     return out, info
 
 
@@ -138,12 +140,16 @@ def fast_block(zero: set[int], npar: int, fast: list[ca.Function]) -> str:
            for f in fast if f.name().endswith("_fast") and "pc" in f.name_in()}
     lines = ["", "/* The fast path (elgen/codegen/specialize.py): elgen_rhs_fast, elgen_hold_fast and elgen_trigger_fast",
              "   compute what elgen_rhs, elgen_hold and elgen_trigger compute, bit for bit, with the par entries marked",
-             "   here fixed to 0 and their parameter arithmetic done once per follower by elgen_<name>_fast_pc(par) -> pc.",
+             "   here fixed to 0 and their parameter arithmetic done once per follower by elgen_<name>_fast_pc(par) -> pc,",
+             "   their time-only values (ELGEN_FAST_NTT_*) by elgen_<name>_fast_tt(t, pc) -> tt.",
              "   The driver calls them when those entries are +0.0 for every follower, else the general ones. */",
              "#define ELGEN_FAST_PATH 1",
              f"#define ELGEN_FAST_SZ_ARG {max(f.sz_arg() for f in fast)}",
              f"#define ELGEN_FAST_SZ_RES {max(f.sz_res() for f in fast)}"]
+    ntt = {f.name()[len("elgen_"):-len("_fast")]: f.size1_in(f.name_in().index("tt"))
+           for f in fast if f.name().endswith("_fast") and "tt" in f.name_in()}
     lines += [f"#define ELGEN_FAST_NPC_{k.upper()} {max(v, 1)}" for k, v in sorted(npc.items())]
+    lines += [f"#define ELGEN_FAST_NTT_{k.upper()} {v}" for k, v in sorted(ntt.items())]
     lines += [f"static const unsigned char elgen_fast_zero[{max(npar, 1)}] = {{{mask}}};", ""]
     return "\n".join(lines)
 

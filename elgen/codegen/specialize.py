@@ -5,7 +5,10 @@ built in.
 The function's instructions are replayed. A value that depends on the parameters and gains only (m2·d1·d2,
 (m1+m2)·d1², β1²/μ²) is not recomputed at every call: where a state-dependent operation first needs it, it
 becomes an entry of a new input vector ``pc``, and a second function ``<name>_pc(par, k) -> pc`` computes
-those entries (the driver calls it once per follower and run). Parameters fixed to 0 are constants: operations on constants only are
+those entries (the driver calls it once per follower and run). A value that depends on the time and the
+parameters only (ω(t) = ω_a exp(−ω_k t)) likewise becomes an entry of an input ``tt``, computed by
+``<name>_tt(t, pc) -> tt`` (the driver shares it between followers with equal pc at each instant).
+Parameters fixed to 0 are constants: operations on constants only are
 evaluated (by CasADi's numeric kernels, the arithmetic the C code would do), and the exact identities
 x·0 = 0, x·1 = x, x ± 0 = x, 0 − x = −x, x ∓ (−y) = x ± y, x/1 = x, 0/x = 0 are applied (up to the sign of a zero result and
 NaN propagation of an already non-finite state), so a gravity term times g0 = 0 drops out. Every other
@@ -58,12 +61,21 @@ def _fold(op: int, a, b=None) -> _Const:
 
 
 @dataclass(frozen=True)
+class _Time:
+    """A work value that depends on the time (and the parameters) only: entry ``k`` of the replay's time
+    expressions, in t and the pc entries."""
+    k: int
+
+
+@dataclass(frozen=True)
 class Specialized:
-    fast: ca.Function          # the inputs of the original with "par" replaced by "pc"
-    pc: ca.Function            # pc(par) -> pc
+    fast: ca.Function          # the inputs of the original with "par" replaced by "pc" and "t" by "tt"
+    pc: ca.Function            # pc(par, k) -> pc
+    tt: ca.Function | None     # tt(t, pc) -> tt, when the original has an input "t"
     n_general: int             # instructions of the original
     n_fast: int                # of the fast function
     npc: int
+    ntt: int
 
 
 class _Replay:
@@ -72,6 +84,10 @@ class _Replay:
         self.slot: dict[int, object] = {}  # _Par.k -> its pc entry (a scalar symbol)
         self.pc_syms: list = []
         self.pc_exprs: list = []
+        self.t_exprs: list = []          # SX in t and pc entries, for the _Time values
+        self.t_slot: dict[int, object] = {}
+        self.tt_syms: list = []
+        self.tt_exprs: list = []
 
     def par(self, expr) -> _Par:
         self.exprs.append(expr)
@@ -87,13 +103,29 @@ class _Replay:
                 self.pc_syms.append(self.slot[v.k])
                 self.pc_exprs.append(self.exprs[v.k])
             return self.slot[v.k]
+        if isinstance(v, _Time):
+            if v.k not in self.t_slot:
+                self.t_slot[v.k] = ca.SX.sym(f"tt_{len(self.tt_syms)}")
+                self.tt_syms.append(self.t_slot[v.k])
+                self.tt_exprs.append(self.t_exprs[v.k])
+            return self.t_slot[v.k]
         return v
+
+    def time(self, expr) -> _Time:
+        self.t_exprs.append(expr)
+        return _Time(len(self.t_exprs) - 1)
+
+    def in_time(self, v):
+        """A value as an operand of a time expression (a _Par becomes a pc entry)."""
+        return self.t_exprs[v.k] if isinstance(v, _Time) else self.sx(v)
 
     def unary(self, op, a):
         if isinstance(a, _Const):
             return _fold(op, a)
         if isinstance(a, _Par):
             return self.par(ca.SX.unary(op, self.exprs[a.k]))
+        if isinstance(a, _Time):
+            return self.time(ca.SX.unary(op, self.t_exprs[a.k]))
         return ca.SX.unary(op, a)
 
     def binary(self, op, a, b):
@@ -129,17 +161,25 @@ class _Replay:
             ea = ca.SX(float(a)) if isinstance(a, _Const) else self.exprs[a.k]
             eb = ca.SX(float(b)) if isinstance(b, _Const) else self.exprs[b.k]
             return self.par(ca.SX.binary(op, ea, eb))
+        if all(isinstance(v, (_Const, _Par, _Time)) for v in (a, b)):  # time (and parameters) only
+            return self.time(ca.SX.binary(op, self.in_time(a), self.in_time(b)))
         return ca.SX.binary(op, self.sx(a), self.sx(b))
 
 
-def specialize(f: ca.Function, zero: set[int], name: str, par: str = "par", gains: str = "k") -> Specialized:
+def specialize(f: ca.Function, zero: set[int], name: str, par: str = "par", gains: str = "k",
+               time: str = "t") -> Specialized:
     """``f`` (an SX Function with inputs named ``par`` and ``gains``, constant over a run) as the fast pair:
     ``name``(…, pc, …) with ``par`` replaced by ``pc``, and ``name``_pc(par, gains) -> pc; the entries
-    ``zero`` of par are fixed to 0."""
+    ``zero`` of par are fixed to 0. With an input ``time``, the values that depend on it and the parameters
+    only (the threshold ω(t) = ω_a exp(−ω_k t)) are inputs ``tt`` of the fast function instead, computed by
+    ``name``_tt(t, pc) -> tt: followers with equal pc share them at each instant."""
     names = f.name_in()
     ins = f.sx_in()
     ip = names.index(par) if par in names else None
     ik = names.index(gains) if gains in names else None
+    it = names.index(time) if time in names else None
+    if it is not None and ins[it].numel() != 1:
+        raise ValueError(f"{f.name()}: input {time!r} is not a scalar")
     with _no_simplification():
         replay = _Replay()
         outs = [ca.SX.zeros(f.sparsity_out(i)) for i in range(f.n_out())]
@@ -154,6 +194,8 @@ def specialize(f: ca.Function, zero: set[int], name: str, par: str = "par", gain
                     work[i_out[0]] = _Const(0.0) if nz in zero else replay.par(ins[i].nz[nz])
                 elif i == ik:
                     work[i_out[0]] = replay.par(ins[i].nz[nz])
+                elif i == it:
+                    work[i_out[0]] = replay.time(ins[i].nz[nz])
                 else:
                     work[i_out[0]] = ins[i].nz[nz]
             elif op == ca.OP_OUTPUT:
@@ -167,15 +209,22 @@ def specialize(f: ca.Function, zero: set[int], name: str, par: str = "par", gain
                 work[i_out[0]] = replay.binary(op, work[i_in[0]], work[i_in[1]])
             else:
                 raise ValueError(f"{f.name()}: instruction {k} (op {op}) cannot be specialised")
+        ntt = len(replay.tt_exprs)           # (the tt expressions may add pc entries: take pc after them)
         npc = len(replay.pc_exprs)
         pc_used = ca.vertcat(*replay.pc_syms) if npc else ca.SX.sym("pc", 0)
         fast_ins = list(ins)
         fast_names = list(names)
         if ip is not None:
             fast_ins[ip], fast_names[ip] = pc_used, "pc"
+        ttf = None
+        if it is not None:
+            fast_ins[it], fast_names[it] = (ca.vertcat(*replay.tt_syms) if ntt else ca.SX.sym("tt", 0)), "tt"
+            ttf = ca.Function(name + "_tt", [ins[it], pc_used],
+                              [ca.vertcat(*replay.tt_exprs) if ntt else ca.SX(0, 1)], ["t", "pc"], ["tt"])
         fast = ca.Function(name, fast_ins, outs, fast_names, f.name_out())
         par_sym = ins[ip] if ip is not None else ca.SX.sym("par", 0)
         k_sym = ins[ik] if ik is not None else ca.SX.sym("k", 0)
         pcf = ca.Function(name + "_pc", [par_sym, k_sym], [ca.vertcat(*replay.pc_exprs) if npc else ca.SX(0, 1)],
                           ["par", "k"], ["pc"])
-    return Specialized(fast=fast, pc=pcf, n_general=f.n_instructions(), n_fast=fast.n_instructions(), npc=npc)
+    return Specialized(fast=fast, pc=pcf, tt=ttf, n_general=f.n_instructions(), n_fast=fast.n_instructions(),
+                       npc=npc, ntt=ntt)

@@ -65,6 +65,14 @@ void elgen_sizes(elgen_int* out) {
 
 /* ------------------------------------------------------------------------------------------ */
 /* workspace                                                                                   */
+/* the fast functions' time-only values (ω(t)): computed for follower src[i] at time at[src[i]], shared by the
+   followers whose pc equals its pc */
+typedef struct {
+  double* v;                        /* (n, NTT) */
+  double* at;                       /* (n) the time v was computed for (NaN: not yet) */
+  elgen_int* src;                   /* (n) */
+} time_share_t;
+
 typedef struct {
   const elgen_problem* pb;
   elgen_result* res;
@@ -107,6 +115,7 @@ typedef struct {
   int stop;                         /* status set, stop the run */
   int fast;                         /* the fast path's functions (FAST_CALL) */
   double *pc_rhs, *pc_hold, *pc_trigger;   /* (n, ELGEN_FAST_NPC_*) their parameter values per follower */
+  time_share_t tt_rhs, tt_trigger;  /* their time-only values (ELGEN_FAST_NTT_*) */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -120,9 +129,40 @@ static void set_status(ws_t* ws, int status, elgen_int agent, double t, const ch
 
 /* ------------------------------------------------------------------------------------------ */
 /* agent function calls                                                                        */
+#if FAST_PATH
+typedef int (*casadi_fn)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+
+/* follower i's time-only values at t, computed once per instant for the followers that share them */
+static inline const double* time_part(ws_t* ws, time_share_t* s, elgen_int ntt, const double* pc, elgen_int npc,
+                                      casadi_fn fn, elgen_int i, double t) {
+  const elgen_int j = s->src[i];
+  double* out = s->v + j * ntt;
+  if (!(s->at[j] == t)) {
+    const casadi_real* a_[2] = {&t, pc + j * npc};
+    casadi_real* r_[1] = {out};
+    fn(a_, r_, ws->iw, ws->w, 0);
+    s->at[j] = t;
+  }
+  return out;
+}
+#if ELGEN_FAST_NTT_RHS > 0
+#define RHS_TT(i, t) time_part(ws, &ws->tt_rhs, ELGEN_FAST_NTT_RHS, ws->pc_rhs, ELGEN_FAST_NPC_RHS, \
+                               elgen_rhs_fast_tt, i, *(t))
+#else
+#define RHS_TT(i, t) (t)
+#endif
+#if ELGEN_FAST_NTT_TRIGGER > 0
+#define TRIGGER_TT(i, t) time_part(ws, &ws->tt_trigger, ELGEN_FAST_NTT_TRIGGER, ws->pc_trigger, \
+                                   ELGEN_FAST_NPC_TRIGGER, elgen_trigger_fast_tt, i, t)
+#else
+#define TRIGGER_TT(i, t) (&(t))
+#endif
+#endif
+
 static void call_rhs(ws_t* ws, const double* x, const double* sq, const double* sv, const double* tau,
                      elgen_int i, const double* t, double* xdot) {
-  FAST_CALL(rhs, LIST(x, sq, sv, tau, ws->pc_rhs + i * ELGEN_FAST_NPC_RHS, ws->pb->gains + KO(i), ws->mem + i * NM, t),
+  FAST_CALL(rhs, LIST(x, sq, sv, tau, ws->pc_rhs + i * ELGEN_FAST_NPC_RHS, ws->pb->gains + KO(i), ws->mem + i * NM,
+                      RHS_TT(i, t)),
             LIST(xdot))
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv; ws->arg[3] = tau;
   ws->arg[4] = ws->pb->par + PO(i); ws->arg[5] = ws->pb->gains + KO(i);
@@ -153,7 +193,7 @@ static double call_trigger(ws_t* ws, const double* x, const double* sq, const do
 #if FAST_PATH
   if (ws->fast) {
     double f = 0.0;
-    const casadi_real* a_[ELGEN_FAST_SZ_ARG] = {x, sq, sv, ws->mem + i * NM, &t,
+    const casadi_real* a_[ELGEN_FAST_SZ_ARG] = {x, sq, sv, ws->mem + i * NM, TRIGGER_TT(i, t),
                                                 ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER, ws->pb->gains + KO(i)};
     casadi_real* r_[ELGEN_FAST_SZ_RES] = {&f};
     elgen_trigger_fast(a_, r_, ws->iw, ws->w, 0);
@@ -213,6 +253,10 @@ static void locate_entry(const ws_t* ws, elgen_int k, elgen_int* agent, elgen_in
 static int state_ok(ws_t* ws, const double* X, double t) {
   const double bound = ws->pb->divergence_bound;
   const elgen_int len = ws->len;
+  const double lim = bound < DBL_MAX ? bound : DBL_MAX;                 /* (an infinite bound: inf is caught) */
+  int bad = 0;
+  for (elgen_int k = 0; k < len; ++k) bad |= !(fabs(X[k]) <= lim);     /* NaN, ±inf or beyond the bound */
+  if (!bad) return 1;
   for (elgen_int k = 0; k < len; ++k) {
     double v = X[k];
     if (!isfinite(v)) {
@@ -884,8 +928,28 @@ static void ws_free(ws_t* ws) {
   free(ws->pend_t); free(ws->pend_tau); free(ws->pend_seq); free(ws->pend_n); free(ws->pend_cap);
   free(ws->seq); free(ws->applied_seq); free(ws->tau_tmp); free(ws->blocked_until);
   free(ws->pc_rhs); free(ws->pc_hold); free(ws->pc_trigger);
+  free(ws->tt_rhs.v); free(ws->tt_rhs.at); free(ws->tt_rhs.src);
+  free(ws->tt_trigger.v); free(ws->tt_trigger.at); free(ws->tt_trigger.src);
   memset(ws, 0, sizeof *ws);
 }
+
+#if FAST_PATH
+/* s for n followers with ntt time-only values (none: nothing to allocate); follower i shares follower
+   i-1's source when their pc are equal bit for bit (uniform fleets and contiguous groups share one) */
+static int time_share_alloc(time_share_t* s, elgen_int n, elgen_int ntt, const double* pc, elgen_int npc) {
+  if (ntt == 0) return 1;
+  s->v = (double*)calloc((size_t)(n * ntt), sizeof(double));
+  s->at = (double*)malloc(sizeof(double) * (size_t)n);
+  s->src = (elgen_int*)malloc(sizeof(elgen_int) * (size_t)n);
+  if (!s->v || !s->at || !s->src) return 0;
+  for (elgen_int i = 0; i < n; ++i) {
+    s->at[i] = NAN;
+    s->src[i] = (i > 0 && memcmp(pc + i * npc, pc + s->src[i - 1] * npc, sizeof(double) * (size_t)npc) == 0)
+                    ? s->src[i - 1] : i;
+  }
+  return 1;
+}
+#endif
 
 /* allocate the workspace of pb and load x0; 0 on failure (message in res) */
 static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
@@ -923,6 +987,10 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   elgen_hold_fast_pc_work(&a, &r, &iw, &w);
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
   elgen_trigger_fast_pc_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_rhs_fast_tt_work(&a, &r, &iw, &w);
+  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+  elgen_trigger_fast_tt_work(&a, &r, &iw, &w);
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
   {
     static const double zero = 0.0;
@@ -1034,6 +1102,13 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
       elgen_hold_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
       ws->resp[0] = ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER;
       elgen_trigger_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+    }
+    if (!time_share_alloc(&ws->tt_rhs, n, ELGEN_FAST_NTT_RHS, ws->pc_rhs, ELGEN_FAST_NPC_RHS) ||
+        !time_share_alloc(&ws->tt_trigger, n, ELGEN_FAST_NTT_TRIGGER, ws->pc_trigger, ELGEN_FAST_NPC_TRIGGER)) {
+      snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
+      res->status = ELGEN_NO_MEMORY;
+      ws_free(ws);
+      return 0;
     }
   }
   res->fast_path = ws->fast;
