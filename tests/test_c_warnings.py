@@ -46,6 +46,14 @@ def test_unity_library_compiles_without_warnings(build):
     assert proc.returncode == 0, proc.stderr
 
 
+def test_mixed_fleet_library_compiles_without_warnings():
+    """A mixed build's unity file (per-structure fast paths, the switch dispatch, packed offsets)."""
+    from conftest import ROOT
+    mixed = elgen.codegen(elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml"))
+    proc = _cc(mixed, "elgen_lib.c", ["-Wno-unused-parameter"])
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_driver_check_program(build, tmp_path):
     exe = compile_program("driver_check.c", build, tmp_path / "driver_check")
     cases, x_final, _ = run_driver_check(exe, 2000)

@@ -9,12 +9,14 @@ import pytest
 import elgen
 from conftest import PAPER, ROOT
 from elgen.codegen.specialize import specialize
+from test_fleet_mixed import ADAPTIVE, VARIABLE
 
 
 def same_run(a, b) -> bool:
-    return (np.array_equal(a.t, b.t) and np.array_equal(a.x, b.x) and np.array_equal(a.tau, b.tau)
-            and np.array_equal(a.events_time, b.events_time) and np.array_equal(a.events_agent, b.events_agent)
-            and np.array_equal(a.x_final, b.x_final))
+    """Bit for bit (the NaN padding of a mixed fleet's shorter agent states compares equal)."""
+    eq = lambda u, v: np.array_equal(u, v, equal_nan=True)   # noqa: E731
+    return (eq(a.t, b.t) and eq(a.x, b.x) and eq(a.tau, b.tau) and eq(a.events_time, b.events_time)
+            and eq(a.events_agent, b.events_agent) and eq(a.x_final, b.x_final))
 
 
 @pytest.mark.parametrize("name,method,t_end", [
@@ -103,11 +105,33 @@ def test_urdf_agent_fast_path_is_bit_identical():
     assert a.summary["fast_path"] == ("functions" in info) and same_run(a, b)
 
 
-def test_mixed_fleet_has_no_fast_path():
+@pytest.mark.parametrize("name,overrides,method,t_end", [
+    ("mixed_fleet_2dof", [], "rk4", 2.0),
+    ("mixed_fleet_2dof", [], "dopri5", 4.0),
+    ("mixed_fleet_2dof", VARIABLE, "rk4", 1.0),
+    ("mixed_fleet_2dof", ADAPTIVE, "rk4", 1.0),                                  # gravity: g0 stays a runtime input
+    ("mixed_fleet_2dof", ["trigger.omega.scale=[1.8, 1.8, 2.5, 1.8, 1.8]"], "rk4", 1.0),   # ω(t) shared in part
+])
+def test_mixed_fleet_fast_path_per_structure_is_bit_identical(name, overrides, method, t_end):
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / f"{name}.toml", overrides)
+    fast = elgen.codegen(spec)
+    info = fast.meta["fast_path"]
+    assert len(info["structures"]) == len(spec.structures) == 2
+    a = elgen.simulate(spec, build=fast, method=method, t_end=t_end)
+    b = elgen.simulate(spec, build=elgen.codegen(spec, specialize=False), method=method, t_end=t_end)
+    assert a.summary["fast_path"] and not b.summary["fast_path"]
+    assert len(a.events_time) > 5 and same_run(a, b)
+
+
+def test_mixed_fleet_group_with_a_nonzero_value_takes_the_general_path():
     spec = elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml")
     b = elgen.codegen(spec)
-    assert "mixed fleet" in b.meta["fast_path"]["none"]
-    assert not elgen.simulate(spec, build=b, t_end=0.2).summary["fast_path"]
+    zeros = [s["zero_parameters"] for s in b.meta["fast_path"]["structures"]]
+    assert all("g0" in z for z in zeros)
+    heavy = spec.with_overrides(["followers.2.agent.parameters.g0=9.81"])
+    a = elgen.simulate(heavy, build=b, t_end=0.5)
+    g = elgen.simulate(heavy, build=elgen.codegen(heavy, specialize=False), t_end=0.5)
+    assert not a.summary["fast_path"] and same_run(a, g)
 
 
 def test_specialize_folds_exactly_and_keeps_the_order_of_operations():

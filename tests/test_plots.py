@@ -58,9 +58,9 @@ def test_small_network_keeps_the_paper_layout_with_a_legend():
     assert len(fig.axes) == 2 * 2 + 1 + 1                      # q1 q2, dq1 dq2, mu, events
     assert [ax.get_ylabel() for ax in fig.axes] == ["q1", "q2", "dq1/dt", "dq2/dt", "mu_i", "agent"]
     assert legend_texts(fig) == [f"agent {i}" for i in range(1, 6)] + ["leader"]
-    assert [name for name, _ in plots.plan(res)] == ["coordinates.png", "velocities.png", "mu.png", "events.png",
-                                                     "overview.png"]
-    assert "network.png" in [name for name, _ in plots.plan(res, "all")]
+    assert [name for name, _ in plots.plan(res)] == ["overview.png"]           # the paper's layout has them all
+    assert [name for name, _ in plots.plan(res, "all")] == ["coordinates.png", "velocities.png", "mu.png",
+                                                            "events.png", "overview.png", "network.png"]
 
 
 def test_many_followers_overview_is_the_network_picture_with_the_right_numbers():

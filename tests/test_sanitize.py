@@ -129,3 +129,19 @@ def test_fmu_under_sanitizers(kind, san_root, tmp_path):
     _no_reports(proc.stderr)
     lines = proc.stdout.splitlines()
     assert lines[0].split()[2:] == lines[1].split()[2:]
+
+
+@pytest.mark.parametrize("overrides", [[], "adaptive"])
+def test_mixed_fleet_fast_path_under_sanitizers(overrides, san_root):
+    """A mixed build's fast path (per-structure tables, per-follower offsets) in its example program."""
+    from conftest import ROOT
+    from test_fleet_mixed import ADAPTIVE
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml",
+                           ADAPTIVE if overrides == "adaptive" else overrides)
+    b = _sanitized_build(spec, san_root)
+    assert "structures" in b.meta["fast_path"]
+    proc = subprocess.run(["make", "-C", str(b.folder)], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, **RUNTIME_ENV})
+    assert proc.returncode == 0 and "status 0" in proc.stdout and "fast path 1" in proc.stdout, \
+        proc.stdout + proc.stderr
+    _no_reports(proc.stdout + proc.stderr)

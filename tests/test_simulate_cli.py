@@ -19,9 +19,9 @@ def test_simulate_writes_run_folder(tmp_path):
     r = run_cli("simulate", PAPER / "sim1_undirected.toml", "--t-end", "3", "--out", out)
     assert r.code == 0, r
     assert f"results in {out}" in r.out
-    for name in ("summary.json", "trajectory.npz", "events.csv", "spec.json", "coordinates.png", "velocities.png",
-                 "mu.png", "events.png", "overview.png"):
+    for name in ("summary.json", "trajectory.npz", "events.csv", "spec.json", "overview.png"):
         assert (out / name).is_file(), name
+    assert sorted(p.name for p in out.glob("*.png")) == ["overview.png"]      # --plots all: the others
     s = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(s)
     assert set(s["events"]) >= {"per_agent", "total", "min_inter_event_time", "t_delta"}

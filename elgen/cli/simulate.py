@@ -23,9 +23,9 @@ def register(sub) -> None:
     p.add_argument("--codegen-dir", metavar="DIR", help="root folder of the builds (default $ELGEN_CODEGEN_DIR "
                                                         "or ./codegen_out)")
     p.add_argument("--plots", choices=("auto", "overview", "all", "none"), default="auto",
-                   help="which PNG figures: auto (default: the paper's figures for up to 6 followers with up to 3 "
-                        "coordinates, else only overview.png, the network-level picture), overview, all "
-                        "(also the per-coordinate traces of large networks), none")
+                   help="which PNG figures: auto or overview (default: overview.png, the paper's figure layout "
+                        "for up to 6 followers with up to 3 coordinates, else the network-level picture), all "
+                        "(also coordinates, velocities, mu, theta_hat and events as figures of their own), none")
     p.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures (= --plots none)")
     p.add_argument("--json", action="store_true", help="print summary.json instead of the tables")
     p.set_defaults(run=run)
@@ -73,17 +73,25 @@ def exit_code(s: dict, folder, command: str = "simulate") -> int:
 
 
 def run(args) -> int:
-    from ..codegen import codegen, root_folder
-    from ..errors import SpecError
-    from ..sim import simulate
-    spec = load(args)
-    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
-        raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
-    b = codegen(spec, out=args.codegen_dir, say=say, with_law=False)
-    res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True)
-    folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
-    report(res.summary, args.json)        # the run's own report first; the figures take longer
-    sys.stdout.flush()
-    folder = res.save(folder, plots="none" if args.no_plots else args.plots)
+    plots = "none" if args.no_plots else args.plots
+    from .plot_worker import PlotWorker
+    worker = PlotWorker.start() if plots != "none" else None    # imports matplotlib while this one runs
+    try:
+        from ..codegen import codegen, root_folder
+        from ..errors import SpecError
+        from ..sim import simulate
+        spec = load(args)
+        if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+            raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
+        b = codegen(spec, out=args.codegen_dir, say=say, with_law=False)
+        res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True)
+        folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
+        report(res.summary, args.json)        # the run's own report first; the figures take longer
+        sys.stdout.flush()
+        folder = res.save(folder, plots=plots, plot_worker=worker)
+        worker = None
+    finally:
+        if worker is not None:
+            worker.cancel()
     print(f"results in {folder}")
     return exit_code(res.summary, folder)

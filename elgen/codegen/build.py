@@ -246,13 +246,14 @@ def build_layout(spec, laws) -> dict:
 FAST_MAX_INSTRUCTIONS = 20000   # larger closed loops get no fast path: its second copy would double their compile time
 
 
-def fast_zero_parameters(spec) -> set[int]:
-    """The parameters a one-structure build's fast path takes as 0 (every follower has 0 there, e.g. g0);
-    none for a mixed fleet. Other parameter values stay runtime inputs of the fast path too."""
-    if spec.mixed:
-        return set()
-    table = np.atleast_2d(np.asarray(spec.agent_spec.parameter_table, float))
-    return {j for j in range(table.shape[1]) if np.all(table[:, j] == 0.0)}
+def fast_zero_parameters(spec) -> list[set[int]]:
+    """Per structure (one, or each of a mixed build's), the parameters the fast path takes as 0: every
+    follower of the structure has 0 there (e.g. g0). Other parameter values stay runtime inputs."""
+    out = []
+    for grp in spec.structures:
+        table = np.vstack([np.atleast_2d(np.asarray(g.agent_spec.parameter_table, float)) for g in grp])
+        out.append({j for j in range(table.shape[1]) if np.all(table[:, j] == 0.0)})
+    return out
 
 
 def structure_key(spec, compiler: Compiler, specialize: bool = True) -> str:
@@ -264,7 +265,7 @@ def structure_key(spec, compiler: Compiler, specialize: bool = True) -> str:
              "sources": _elgen_sources_digest(), "casadi": ca.__version__, "sympy": _version("sympy"),
              "numpy": np.__version__, "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT}
     if specialize:                               # the fast path's built-in parameter values
-        parts["fast_zero"] = sorted(fast_zero_parameters(spec))
+        parts["fast_zero"] = [sorted(z) for z in fast_zero_parameters(spec)]
     if spec.trigger.kind == "custom":            # a custom rule's expressions and constants' names
         parts["trigger_rule"] = [spec.trigger.f, spec.trigger.deta, [nm for nm, _ in spec.trigger.parameters]]
     if len(spec.groups) > 1:                     # follower groups: each group's table, count and URDF
@@ -321,21 +322,24 @@ def _found(spec, law, folder: Path, meta: dict, t0: float, laws: tuple = ()) -> 
                  laws=laws)
 
 
-def _fast_path(spec, law, specialize: bool) -> tuple[list, str, dict]:
-    """(fast functions, their C block, what build.json records) of a one-structure build."""
+def _fast_path(spec, laws, agents, specialize: bool) -> tuple[list, str, dict]:
+    """(fast functions, their C block, what build.json records) of a build: one structure, or each
+    structure of a mixed build (elgen_s<k>_rhs_fast, ...)."""
     if not specialize:
         return [], "", {"none": "not asked for (specialize=False)"}
-    if law is None:
-        return [], "", {"none": "a mixed fleet (one structure per group): the general functions only"}
-    sizes = [law.rhs.n_instructions(), law.hold.n_instructions(), law.trigger.n_instructions()]
-    if sum(sizes) > FAST_MAX_INSTRUCTIONS:
-        return [], "", {"none": f"the closed loop has {sum(sizes)} instructions (fast path up to "
+    sizes = [law.rhs.n_instructions() + law.hold.n_instructions() + law.trigger.n_instructions() for law in laws]
+    if max(sizes) > FAST_MAX_INSTRUCTIONS:
+        return [], "", {"none": f"the closed loop has {max(sizes)} instructions (fast path up to "
                                 f"{FAST_MAX_INSTRUCTIONS}: a second copy would double the compile time)"}
-    zero = fast_zero_parameters(spec)
-    fns, counts = fast_functions(law, zero)
-    names = spec.agent.param_names
-    info = {"zero_parameters": [names[j] for j in sorted(zero)], "functions": counts}
-    return fns, fast_block(zero, law.npar, fns), info
+    zeros = fast_zero_parameters(spec)
+    prefixes = ["elgen_"] if len(laws) == 1 else [structure_prefix(k) for k in range(len(laws))]
+    fns, per = [], []
+    for law, agent, zero, pre in zip(laws, agents, zeros, prefixes):
+        f, counts = fast_functions(law, zero, pre)
+        fns += f
+        per.append({"zero_parameters": [agent.param_names[j] for j in sorted(zero)], "functions": counts})
+    info = per[0] if len(laws) == 1 else {"structures": [dict(p, agent=a.name) for p, a in zip(per, agents)]}
+    return fns, fast_block(zeros, [law.npar for law in laws], fns, prefixes), info
 
 
 def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: bool = True,
@@ -362,7 +366,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
     agents = [spec.group_model(g[0]) for g in spec.structures] if spec.mixed else [spec.agent]
     law = None if spec.mixed else laws[0]
     layout = build_layout(spec, laws)
-    fast, fast_c, fast_info = _fast_path(spec, law, specialize)
+    fast, fast_c, fast_info = _fast_path(spec, laws, agents, specialize)
     tmp, why = _work_folder(root)
     build_root = root
     if tmp is None:

@@ -116,14 +116,15 @@ def _is_hot(name: str) -> bool:
 FAST_FUNCTIONS = ("elgen_rhs", "elgen_hold", "elgen_trigger")    # what the driver calls on its fast path
 
 
-def fast_functions(law: AgentLaw, zero: set[int]) -> tuple[list[ca.Function], dict]:
-    """The driver's fast path (elgen/codegen/specialize.py): elgen_rhs_fast, elgen_hold_fast, elgen_trigger_fast
-    with the parameter entries ``zero`` built in as 0 and the parameter arithmetic taken out into
-    elgen_<name>_fast_pc(par) -> pc; and what build.json records of them."""
+def fast_functions(law: AgentLaw, zero: set[int], prefix: str = "elgen_") -> tuple[list[ca.Function], dict]:
+    """The driver's fast path (elgen/codegen/specialize.py): <prefix>rhs_fast, <prefix>hold_fast,
+    <prefix>trigger_fast with the parameter entries ``zero`` built in as 0 and the parameter arithmetic taken
+    out into <prefix><name>_fast_pc(par, k) -> pc, the time-only values into <prefix><name>_fast_tt(t, pc)
+    -> tt; and what build.json records of them. ``prefix``: "elgen_", or structure_prefix(k) of a mixed build."""
     from .specialize import specialize
     out, info = [], {}
     for f in (law.rhs, law.hold, law.trigger):
-        sp = specialize(f, zero, f.name() + "_fast")
+        sp = specialize(f, zero, prefix + f.name()[len("elgen_"):] + "_fast")
         out += [sp.fast, sp.pc] + ([sp.tt] if sp.tt is not None else [])
         info[f.name()] = {"instructions": sp.n_general, "fast_instructions": sp.n_fast, "hoisted": sp.npc,
                           "hoisted_instructions": sp.pc.n_instructions()}
@@ -132,25 +133,53 @@ def fast_functions(law: AgentLaw, zero: set[int]) -> tuple[list[ca.Function], di
     return out, info
 
 
-def fast_block(zero: set[int], npar: int, fast: list[ca.Function]) -> str:
-    """C appended to elgen_agent.c with the fast functions: their sizes and which entries of par they take as 0
-    (the driver takes the fast path when those are +0.0 for every follower)."""
-    mask = ", ".join("1" if j in zero else "0" for j in range(npar)) or "0"
-    npc = {f.name()[len("elgen_"):-len("_fast")]: f.size1_in(f.name_in().index("pc"))
-           for f in fast if f.name().endswith("_fast") and "pc" in f.name_in()}
-    lines = ["", "/* The fast path (elgen/codegen/specialize.py): elgen_rhs_fast, elgen_hold_fast and elgen_trigger_fast",
-             "   compute what elgen_rhs, elgen_hold and elgen_trigger compute, bit for bit, with the par entries marked",
-             "   here fixed to 0 and their parameter arithmetic done once per follower by elgen_<name>_fast_pc(par) -> pc,",
-             "   their time-only values (ELGEN_FAST_NTT_*) by elgen_<name>_fast_tt(t, pc) -> tt.",
-             "   The driver calls them when those entries are +0.0 for every follower, else the general ones. */",
+def _sizes(fast: list[ca.Function], prefix: str, what: str) -> dict[str, int]:
+    """{"rhs": size of input ``what`` of <prefix>rhs_fast, ...} over the fast functions that have it."""
+    return {f.name()[len(prefix):-len("_fast")]: f.size1_in(f.name_in().index(what))
+            for f in fast if f.name().startswith(prefix) and f.name().endswith("_fast") and what in f.name_in()}
+
+
+def fast_block(zeros: list[set[int]], npars: list[int], fast: list[ca.Function], prefixes: list[str]) -> str:
+    """C appended to elgen_agent.c with the fast functions of each structure (one, or those of a mixed
+    build): their sizes, which entries of par they take as 0 (the driver takes the fast path when those are
+    +0.0 for every follower of the structure), and the table elgen_fast_table[structure]."""
+    ntt = [_sizes(fast, pre, "tt") for pre in prefixes]
+    npc = [_sizes(fast, pre, "pc") for pre in prefixes]
+    lines = ["", "/* The fast path (elgen/codegen/specialize.py): <prefix>rhs_fast, <prefix>hold_fast and <prefix>trigger_fast",
+             "   compute what the general rhs, hold and trigger compute, bit for bit, with the par entries marked",
+             "   here fixed to 0 and their parameter arithmetic done once per follower by <prefix><name>_fast_pc(par) -> pc,",
+             "   their time-only values by <prefix><name>_fast_tt(t, pc) -> tt. The driver calls them when those",
+             "   entries are +0.0 for every follower (of the structure), else the general ones. */",
              "#define ELGEN_FAST_PATH 1",
              f"#define ELGEN_FAST_SZ_ARG {max(f.sz_arg() for f in fast)}",
-             f"#define ELGEN_FAST_SZ_RES {max(f.sz_res() for f in fast)}"]
-    ntt = {f.name()[len("elgen_"):-len("_fast")]: f.size1_in(f.name_in().index("tt"))
-           for f in fast if f.name().endswith("_fast") and "tt" in f.name_in()}
-    lines += [f"#define ELGEN_FAST_NPC_{k.upper()} {max(v, 1)}" for k, v in sorted(npc.items())]
-    lines += [f"#define ELGEN_FAST_NTT_{k.upper()} {v}" for k, v in sorted(ntt.items())]
-    lines += [f"static const unsigned char elgen_fast_zero[{max(npar, 1)}] = {{{mask}}};", ""]
+             f"#define ELGEN_FAST_SZ_RES {max(f.sz_res() for f in fast)}",
+             f"#define ELGEN_FAST_NTT_RHS {max(t['rhs'] for t in ntt)}",
+             f"#define ELGEN_FAST_NTT_TRIGGER {max(t['trigger'] for t in ntt)}"]
+    if len(prefixes) == 1:                       # one structure: compile-time strides
+        lines += [f"#define ELGEN_FAST_NPC_{k} {max(v, 1)}" for k, v in sorted(npc[0].items())]
+        lines += [f"#define ELGEN_FAST_NTT_{k} {v}" for k, v in sorted(ntt[0].items())]
+    lines += ["typedef int (*elgen_fast_fn)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);",
+              "typedef int (*elgen_fast_work_fn)(casadi_int*, casadi_int*, casadi_int*, casadi_int*);",
+              "typedef struct {",
+              "  elgen_fast_fn rhs, hold, trigger, rhs_pc, hold_pc, trigger_pc, rhs_tt, trigger_tt;",
+              "  elgen_fast_work_fn work[8];      /* of the eight, in this order */",
+              "  casadi_int npc_rhs, npc_hold, npc_trigger, ntt_rhs, ntt_trigger, npar;",
+              "  const unsigned char* zero;       /* (npar) 1: built in as 0 */",
+              "} elgen_fast_structure;"]
+    rows = []
+    for k, (pre, zero, npar) in enumerate(zip(prefixes, zeros, npars)):
+        mask = ", ".join("1" if j in zero else "0" for j in range(npar)) or "0"
+        lines.append(f"static const unsigned char elgen_fast_zero_{k}[{max(npar, 1)}] = {{{mask}}};")
+        fns = [f"{pre}{n}_fast{suf}" for suf in ("", "_pc", "_tt") for n in ("rhs", "hold", "trigger")
+               if not (suf == "_tt" and n == "hold")]
+        rows.append("  {" + ", ".join(fns) + ",\n   {" + ", ".join(f + "_work" for f in fns) + "},\n   "
+                    + ", ".join(str(max(v, 1)) for v in (npc[k]["rhs"], npc[k]["hold"], npc[k]["trigger"]))
+                    + f", {ntt[k]['rhs']}, {ntt[k]['trigger']}, {npar}, elgen_fast_zero_{k}}}")
+    lines += [f"static const elgen_fast_structure elgen_fast_table[{len(prefixes)}] = {{", ",\n".join(rows), "};"]
+    if len(prefixes) > 1:                        # direct calls by structure, so that the compiler can inline them
+        cases = " ".join(f"case {k}: {pre}##name##_fast(a, r, iw, w, 0); break;" for k, pre in enumerate(prefixes))
+        lines.append(f"#define ELGEN_FAST_DISPATCH(s, name, a, r, iw, w) switch (s) {{ {cases} default: break; }}")
+    lines.append("")
     return "\n".join(lines)
 
 

@@ -425,14 +425,15 @@ def figure(res, kind: str = "overview"):
 
 
 def plan(res, which: str = "auto") -> list[tuple[str, str]]:
-    """(file name, kind) of the figures ``save_plots`` writes. "auto": every figure of a small network (the
-    paper's set), only overview.png (the network-level picture) of a large one; "overview": overview.png;
-    "all": every figure (and network.png when the overview is the paper's layout); "none": nothing."""
+    """(file name, kind) of the figures ``save_plots`` writes. "auto" and "overview": overview.png (the
+    paper's layout of a small network, with coordinates, velocities, μ_i and events; the network-level
+    picture of a large one); "all": every figure (coordinates.png, velocities.png, mu.png, theta_hat.png,
+    events.png, and network.png when the overview is the paper's layout); "none": nothing."""
     if which not in WHICH:
         raise ValueError(f"unknown plot selection {which!r}: expected one of {', '.join(WHICH)}")
     if which == "none":
         return []
-    if which == "overview" or (which == "auto" and network_view(res)):
+    if which in ("overview", "auto"):
         return [("overview.png", "overview")]
     out = [("coordinates.png", "coordinates"), ("velocities.png", "velocities")]
     if res.mu is not None:

@@ -247,10 +247,11 @@ class SimResult:
                 out[f"{k}_names"] = np.array(self.layout[k], dtype=str)
         return out
 
-    def save(self, folder: str | os.PathLike, plots: bool | str = True) -> Path:
+    def save(self, folder: str | os.PathLike, plots: bool | str = True, plot_worker=None) -> Path:
         """Write the run folder atomically (a temporary folder renamed into place). Returns the folder.
         ``plots``: True or "auto" (the figures that suit the network's size), "overview", "all", False or
-        "none" (see elgen.sim.plots.plan)."""
+        "none" (see elgen.sim.plots.plan). ``plot_worker`` (elgen.cli.plot_worker.PlotWorker): the figures
+        are drawn by it into the renamed folder (each PNG atomically), or here if it fails."""
         which = ("auto" if plots else "none") if isinstance(plots, bool) else plots
         from .plots import WHICH
         if which not in WHICH:
@@ -276,7 +277,7 @@ class SimResult:
                     out.writerow(row)
             meta = {"layout": self.layout, "spec_data": self.spec_data, "agent_dir": self.agent_dir}
             (tmp / "spec.json").write_text(json.dumps(jsonable(meta), indent=1) + "\n")
-            if which != "none":
+            if which != "none" and plot_worker is None:
                 from .plots import save_plots
                 save_plots(self, tmp, which)
             replace_dir(tmp, folder)
@@ -284,7 +285,15 @@ class SimResult:
         finally:
             if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)
+                if plot_worker is not None:
+                    plot_worker.cancel()
         self.folder = folder
+        if plot_worker is not None:
+            if which == "none":
+                plot_worker.cancel()
+            elif not plot_worker.draw(folder, which):
+                from .plots import save_plots
+                save_plots(self, folder, which)
         return folder
 
     def plot(self, kind: str = "overview", path: str | os.PathLike | None = None):

@@ -52,7 +52,7 @@ static int ctrl_finite(const double* v, long long len) {
 static void ctrl_pack(const elgen_controller* c, double* x, const double* q, const double* dq, const double* xc) {
   memcpy(x, q, sizeof(double) * CP);
   memcpy(x + CP, dq, sizeof(double) * CP);
-  if (CNC > 0) memcpy(x + 2 * CP, xc, sizeof(double) * CNC);
+  if (CNC > 0 && 2 * CP + CNC <= ELGEN_NX) memcpy(x + 2 * CP, xc, sizeof(double) * CNC);   /* (init checks nc) */
 }
 
 /* ẋc(x, sq, sv, tau, m, t) of the generated elgen_ctrl_rate */

@@ -36,18 +36,38 @@
 #define ANX(i) NX
 #define FN(i, name) elgen_##name
 #endif
-/* The fast path of a one-structure build (ELGEN_FAST_PATH, from elgen_agent.c): the hot functions with some
-   parameters fixed to 0 and their parameter and gain arithmetic done once per follower (ws->pc_*), used when
-   the problem's par is +0.0 at those entries for every follower. */
+/* The fast path (ELGEN_FAST_PATH, from elgen_agent.c): the hot functions with some parameters fixed to 0,
+   their parameter and gain arithmetic done once per follower (ws->pc_*) and their time-only values once
+   per instant (ws->tt_*), used when the problem's par is +0.0 at those entries for every follower (of each
+   structure, elgen_fast_table). One structure: direct calls and compile-time strides; a mixed build:
+   calls through elgen_fast_table[structure] and per-follower offsets (ws->pcoff_*, ws->ttoff_*). */
 /* FAST_CALL(name, args..., res...): on the fast path, the call with its argument and result arrays on the
    stack (the compiler keeps them in registers once the function is inlined), and return. */
-#if defined(ELGEN_FAST_PATH) && !ELGEN_MIXED
+#if defined(ELGEN_FAST_PATH)
 #define FAST_PATH 1
+#if ELGEN_MIXED
+#define FAST_S(i) (&elgen_fast_table[ws->sidx[i]])
+#define FAST_FN(i, name) (FAST_S(i)->name)
+#define FAST_TT(i, name) (FAST_S(i)->name##_tt)
+#define PCO(i, name) (ws->pcoff_##name[i])
+#define TTO(i, name) (ws->ttoff_##name[i])
+#else
+#define FAST_S(i) (&elgen_fast_table[0])
+#define FAST_FN(i, name) elgen_##name##_fast
+#define FAST_TT(i, name) elgen_##name##_fast_tt
+#define PCO(i, name) ((i) * ELGEN_FAST_NPC_##name)
+#define TTO(i, name) ((i) * ELGEN_FAST_NTT_##name)
+#endif
+#if ELGEN_MIXED
+#define FAST_INVOKE(i, name, a, r) ELGEN_FAST_DISPATCH(ws->sidx[i], name, a, r, ws->iw, ws->w)
+#else
+#define FAST_INVOKE(i, name, a, r) FAST_FN(i, name)(a, r, ws->iw, ws->w, 0)
+#endif
 #define FAST_CALL(name, ARGS, RES)                                    \
   if (ws->fast) {                                                     \
     const casadi_real* a_[ELGEN_FAST_SZ_ARG] = ARGS;                  \
     casadi_real* r_[ELGEN_FAST_SZ_RES] = RES;                         \
-    elgen_##name##_fast(a_, r_, ws->iw, ws->w, 0);                    \
+    FAST_INVOKE(i, name, a_, r_);                                     \
     return;                                                           \
   }
 #else
@@ -114,8 +134,9 @@ typedef struct {
   double xi[NX + 1];                /* scratch agent state */
   int stop;                         /* status set, stop the run */
   int fast;                         /* the fast path's functions (FAST_CALL) */
-  double *pc_rhs, *pc_hold, *pc_trigger;   /* (n, ELGEN_FAST_NPC_*) their parameter values per follower */
-  time_share_t tt_rhs, tt_trigger;  /* their time-only values (ELGEN_FAST_NTT_*) */
+  double *pc_rhs, *pc_hold, *pc_trigger;   /* their parameter values per follower (at PCO(i, name)) */
+  time_share_t tt_rhs, tt_trigger;  /* their time-only values (at TTO(i, name)) */
+  elgen_int *pcoff_rhs, *pcoff_hold, *pcoff_trigger, *ttoff_rhs, *ttoff_trigger;   /* (n) mixed builds */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -130,30 +151,30 @@ static void set_status(ws_t* ws, int status, elgen_int agent, double t, const ch
 /* ------------------------------------------------------------------------------------------ */
 /* agent function calls                                                                        */
 #if FAST_PATH
-typedef int (*casadi_fn)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
-
-/* follower i's time-only values at t, computed once per instant for the followers that share them */
-static inline const double* time_part(ws_t* ws, time_share_t* s, elgen_int ntt, const double* pc, elgen_int npc,
-                                      casadi_fn fn, elgen_int i, double t) {
-  const elgen_int j = s->src[i];
-  double* out = s->v + j * ntt;
-  if (!(s->at[j] == t)) {
-    const casadi_real* a_[2] = {&t, pc + j * npc};
-    casadi_real* r_[1] = {out};
-    fn(a_, r_, ws->iw, ws->w, 0);
-    s->at[j] = t;
+/* follower i's time-only values at t (name: rhs or trigger), computed once per instant for the followers
+   that share them (ws->tt_name.src) */
+#define DEFINE_TIME_PART(name)                                                                  \
+  static inline const double* time_part_##name(ws_t* ws, elgen_int i, double t) {              \
+    time_share_t* s = &ws->tt_##name;                                                           \
+    const elgen_int j = s->src[i];                                                              \
+    double* out = s->v + TTO(j, name);                                                          \
+    if (!(s->at[j] == t)) {                                                                     \
+      const casadi_real* a_[2] = {&t, ws->pc_##name + PCO(j, name)};                            \
+      casadi_real* r_[1] = {out};                                                               \
+      FAST_TT(j, name)(a_, r_, ws->iw, ws->w, 0);                                               \
+      s->at[j] = t;                                                                             \
+    }                                                                                           \
+    return out;                                                                                 \
   }
-  return out;
-}
+DEFINE_TIME_PART(rhs)
+DEFINE_TIME_PART(trigger)
 #if ELGEN_FAST_NTT_RHS > 0
-#define RHS_TT(i, t) time_part(ws, &ws->tt_rhs, ELGEN_FAST_NTT_RHS, ws->pc_rhs, ELGEN_FAST_NPC_RHS, \
-                               elgen_rhs_fast_tt, i, *(t))
+#define RHS_TT(i, t) time_part_rhs(ws, i, *(t))
 #else
 #define RHS_TT(i, t) (t)
 #endif
 #if ELGEN_FAST_NTT_TRIGGER > 0
-#define TRIGGER_TT(i, t) time_part(ws, &ws->tt_trigger, ELGEN_FAST_NTT_TRIGGER, ws->pc_trigger, \
-                                   ELGEN_FAST_NPC_TRIGGER, elgen_trigger_fast_tt, i, t)
+#define TRIGGER_TT(i, t) time_part_trigger(ws, i, t)
 #else
 #define TRIGGER_TT(i, t) (&(t))
 #endif
@@ -161,7 +182,7 @@ static inline const double* time_part(ws_t* ws, time_share_t* s, elgen_int ntt, 
 
 static void call_rhs(ws_t* ws, const double* x, const double* sq, const double* sv, const double* tau,
                      elgen_int i, const double* t, double* xdot) {
-  FAST_CALL(rhs, LIST(x, sq, sv, tau, ws->pc_rhs + i * ELGEN_FAST_NPC_RHS, ws->pb->gains + KO(i), ws->mem + i * NM,
+  FAST_CALL(rhs, LIST(x, sq, sv, tau, ws->pc_rhs + PCO(i, rhs), ws->pb->gains + KO(i), ws->mem + i * NM,
                       RHS_TT(i, t)),
             LIST(xdot))
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv; ws->arg[3] = tau;
@@ -172,7 +193,7 @@ static void call_rhs(ws_t* ws, const double* x, const double* sq, const double* 
 }
 
 static void call_hold(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i) {
-  FAST_CALL(hold, LIST(x, sq, sv, ws->pc_hold + i * ELGEN_FAST_NPC_HOLD, ws->pb->gains + KO(i)),
+  FAST_CALL(hold, LIST(x, sq, sv, ws->pc_hold + PCO(i, hold), ws->pb->gains + KO(i)),
             LIST(ws->tau + i * P, ws->mem + i * NM))
   ws->arg[0] = x; ws->arg[1] = sq; ws->arg[2] = sv;
   ws->arg[3] = ws->pb->par + PO(i); ws->arg[4] = ws->pb->gains + KO(i);
@@ -194,9 +215,9 @@ static double call_trigger(ws_t* ws, const double* x, const double* sq, const do
   if (ws->fast) {
     double f = 0.0;
     const casadi_real* a_[ELGEN_FAST_SZ_ARG] = {x, sq, sv, ws->mem + i * NM, TRIGGER_TT(i, t),
-                                                ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER, ws->pb->gains + KO(i)};
+                                                ws->pc_trigger + PCO(i, trigger), ws->pb->gains + KO(i)};
     casadi_real* r_[ELGEN_FAST_SZ_RES] = {&f};
-    elgen_trigger_fast(a_, r_, ws->iw, ws->w, 0);
+    FAST_INVOKE(i, trigger, a_, r_);
     return f;
   }
 #endif
@@ -930,22 +951,39 @@ static void ws_free(ws_t* ws) {
   free(ws->pc_rhs); free(ws->pc_hold); free(ws->pc_trigger);
   free(ws->tt_rhs.v); free(ws->tt_rhs.at); free(ws->tt_rhs.src);
   free(ws->tt_trigger.v); free(ws->tt_trigger.at); free(ws->tt_trigger.src);
+  free(ws->pcoff_rhs); free(ws->pcoff_hold); free(ws->pcoff_trigger); free(ws->ttoff_rhs); free(ws->ttoff_trigger);
   memset(ws, 0, sizeof *ws);
 }
 
 #if FAST_PATH
-/* s for n followers with ntt time-only values (none: nothing to allocate); follower i shares follower
-   i-1's source when their pc are equal bit for bit (uniform fleets and contiguous groups share one) */
-static int time_share_alloc(time_share_t* s, elgen_int n, elgen_int ntt, const double* pc, elgen_int npc) {
-  if (ntt == 0) return 1;
-  s->v = (double*)calloc((size_t)(n * ntt), sizeof(double));
+/* offsets and lengths of follower i's pc of rhs (which = 0), hold (1) or trigger (2) */
+static elgen_int pc_offset(const ws_t* ws, int which, elgen_int i) {
+  (void)ws;
+  return which == 0 ? PCO(i, rhs) : which == 1 ? PCO(i, hold) : PCO(i, trigger);
+}
+static elgen_int pc_length(const ws_t* ws, int which, elgen_int i) {
+  (void)ws; (void)i;
+  const elgen_fast_structure* st = FAST_S(i);
+  return which == 0 ? st->npc_rhs : which == 1 ? st->npc_hold : st->npc_trigger;
+}
+
+/* the time-only values of rhs (which = 0) or trigger (2), ntt_total in all (none: nothing to allocate);
+   follower i shares follower i-1's source when both have the same structure and equal pc bit for bit
+   (uniform fleets and contiguous groups share one) */
+static int time_share_alloc(ws_t* ws, time_share_t* s, int which, elgen_int ntt_max, elgen_int ntt_total,
+                            const double* pc) {
+  const elgen_int n = ws->n;
+  if (ntt_max == 0) return 1;
+  s->v = (double*)calloc((size_t)(ntt_total + 1), sizeof(double));
   s->at = (double*)malloc(sizeof(double) * (size_t)n);
   s->src = (elgen_int*)malloc(sizeof(elgen_int) * (size_t)n);
   if (!s->v || !s->at || !s->src) return 0;
   for (elgen_int i = 0; i < n; ++i) {
+    const elgen_int j = i > 0 ? s->src[i - 1] : 0;
     s->at[i] = NAN;
-    s->src[i] = (i > 0 && memcmp(pc + i * npc, pc + s->src[i - 1] * npc, sizeof(double) * (size_t)npc) == 0)
-                    ? s->src[i - 1] : i;
+    s->src[i] = (i > 0 && FAST_S(i) == FAST_S(j) &&
+                 memcmp(pc + pc_offset(ws, which, i), pc + pc_offset(ws, which, j),
+                        sizeof(double) * (size_t)pc_length(ws, which, i)) == 0) ? j : i;
   }
   return 1;
 }
@@ -975,34 +1013,13 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
   elgen_trigger_work(&a, &r, &iw, &w);
   grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-#ifdef ELGEN_FAST_PATH
-  elgen_rhs_fast_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_hold_fast_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_trigger_fast_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_rhs_fast_pc_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_hold_fast_pc_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_trigger_fast_pc_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_rhs_fast_tt_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  elgen_trigger_fast_tt_work(&a, &r, &iw, &w);
-  grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
-  {
-    static const double zero = 0.0;
-    ws->fast = 1;                   /* the entries built in as 0 are +0.0 for every follower */
-    for (elgen_int i = 0; i < pb->n && ws->fast; ++i)
-      for (int j = 0; j < NPAR; ++j)
-        if (elgen_fast_zero[j] && memcmp(&pb->par[i * NPAR + j], &zero, sizeof(double)) != 0) {
-          ws->fast = 0;
-          break;
-        }
-  }
 #endif
+#if FAST_PATH
+  for (size_t st = 0; st < sizeof elgen_fast_table / sizeof elgen_fast_table[0]; ++st)
+    for (int f = 0; f < 8; ++f) {
+      elgen_fast_table[st].work[f](&a, &r, &iw, &w);
+      grow(&sz_arg, a); grow(&sz_res, r); grow(&sz_iw, iw); grow(&sz_w, w);
+    }
 #endif
 
   const elgen_int n = pb->n, len = pb->nx * (ELGEN_MIXED ? 1 : n);
@@ -1083,28 +1100,56 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   for (elgen_int i = 0; i < n; ++i) ws->bucket[i] = -1;
   memcpy(ws->X, pb->x0, sizeof(double) * len);
 #if FAST_PATH
-  if (ws->fast) {                   /* each follower's parameter arithmetic, once */
-    ws->pc_rhs = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_RHS), sizeof(double));
-    ws->pc_hold = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_HOLD), sizeof(double));
-    ws->pc_trigger = (double*)calloc((size_t)(n * ELGEN_FAST_NPC_TRIGGER), sizeof(double));
-    if (!ws->pc_rhs || !ws->pc_hold || !ws->pc_trigger) {
-      snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
-      res->status = ELGEN_NO_MEMORY;
-      ws_free(ws);
-      return 0;
+  {
+    static const double zero = 0.0;
+    ws->fast = 1;                   /* the entries built in as 0 are +0.0 for every follower */
+    for (elgen_int i = 0; i < n && ws->fast; ++i) {
+      const elgen_fast_structure* st = FAST_S(i);
+      for (casadi_int j = 0; j < st->npar; ++j)
+        if (st->zero[j] && memcmp(&pb->par[PO(i) + j], &zero, sizeof(double)) != 0) {
+          ws->fast = 0;
+          break;
+        }
     }
-    for (elgen_int i = 0; i < n; ++i) {
+  }
+  if (ws->fast) {                   /* each follower's parameter arithmetic, once */
+    elgen_int n_rhs, n_hold, n_trigger, t_rhs, t_trigger;
+#if ELGEN_MIXED
+    elgen_int* off[5];
+    for (k = 0; k < 5; ++k) ok = ok && (off[k] = (elgen_int*)malloc(sizeof(elgen_int) * (size_t)n));
+    ws->pcoff_rhs = off[0]; ws->pcoff_hold = off[1]; ws->pcoff_trigger = off[2];
+    ws->ttoff_rhs = off[3]; ws->ttoff_trigger = off[4];
+    n_rhs = n_hold = n_trigger = t_rhs = t_trigger = 0;
+    for (elgen_int i = 0; ok && i < n; ++i) {
+      const elgen_fast_structure* st = FAST_S(i);
+      ws->pcoff_rhs[i] = n_rhs; n_rhs += st->npc_rhs;
+      ws->pcoff_hold[i] = n_hold; n_hold += st->npc_hold;
+      ws->pcoff_trigger[i] = n_trigger; n_trigger += st->npc_trigger;
+      ws->ttoff_rhs[i] = t_rhs; t_rhs += st->ntt_rhs;
+      ws->ttoff_trigger[i] = t_trigger; t_trigger += st->ntt_trigger;
+    }
+#else
+    n_rhs = n * ELGEN_FAST_NPC_rhs; n_hold = n * ELGEN_FAST_NPC_hold; n_trigger = n * ELGEN_FAST_NPC_trigger;
+    t_rhs = n * ELGEN_FAST_NTT_rhs; t_trigger = n * ELGEN_FAST_NTT_trigger;
+#endif
+    ws->pc_rhs = (double*)calloc((size_t)(n_rhs + 1), sizeof(double));
+    ws->pc_hold = (double*)calloc((size_t)(n_hold + 1), sizeof(double));
+    ws->pc_trigger = (double*)calloc((size_t)(n_trigger + 1), sizeof(double));
+    ok = ok && ws->pc_rhs && ws->pc_hold && ws->pc_trigger;
+    for (elgen_int i = 0; ok && i < n; ++i) {
+      const elgen_fast_structure* st = FAST_S(i);
       ws->arg[0] = pb->par + PO(i);
       ws->arg[1] = pb->gains + KO(i);
-      ws->resp[0] = ws->pc_rhs + i * ELGEN_FAST_NPC_RHS;
-      elgen_rhs_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
-      ws->resp[0] = ws->pc_hold + i * ELGEN_FAST_NPC_HOLD;
-      elgen_hold_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
-      ws->resp[0] = ws->pc_trigger + i * ELGEN_FAST_NPC_TRIGGER;
-      elgen_trigger_fast_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+      ws->resp[0] = ws->pc_rhs + PCO(i, rhs);
+      st->rhs_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+      ws->resp[0] = ws->pc_hold + PCO(i, hold);
+      st->hold_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
+      ws->resp[0] = ws->pc_trigger + PCO(i, trigger);
+      st->trigger_pc(ws->arg, ws->resp, ws->iw, ws->w, 0);
     }
-    if (!time_share_alloc(&ws->tt_rhs, n, ELGEN_FAST_NTT_RHS, ws->pc_rhs, ELGEN_FAST_NPC_RHS) ||
-        !time_share_alloc(&ws->tt_trigger, n, ELGEN_FAST_NTT_TRIGGER, ws->pc_trigger, ELGEN_FAST_NPC_TRIGGER)) {
+    ok = ok && time_share_alloc(ws, &ws->tt_rhs, 0, ELGEN_FAST_NTT_RHS, t_rhs, ws->pc_rhs) &&
+         time_share_alloc(ws, &ws->tt_trigger, 2, ELGEN_FAST_NTT_TRIGGER, t_trigger, ws->pc_trigger);
+    if (!ok) {
       snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
       res->status = ELGEN_NO_MEMORY;
       ws_free(ws);

@@ -55,7 +55,8 @@ int main(void) {
   printf("elgen example: controller %s, trigger %s, %lld followers, %lld rk4 steps of h = %g\n",
          ELGEN_CONTROLLER, ELGEN_TRIGGER, (long long)n, (long long)res.steps, pb.h);
   printf("status %d %s\n", status, res.message);
-  printf("t_final %.9g, events %lld (incl. t = 0)\n", res.t_final, (long long)res.n_events);
+  printf("t_final %.9g, events %lld (incl. t = 0), fast path %lld\n", res.t_final, (long long)res.n_events,
+         (long long)res.fast_path);
   for (elgen_int i = 0, off = 0; i < n; off += ex_nx[i], ++i) {
     printf("agent %lld x =", (long long)(i + 1));
     for (elgen_int c = 0; c < ex_nx[i]; ++c) printf(" %.17g", res.x_final[off + c]);
