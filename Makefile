@@ -7,6 +7,7 @@ JOBS   ?= 2
 install:  ## install elgen and its dependencies (incl. dev extras) into the active Python environment
 	$(PYTHON) -m pip install --upgrade pip
 	$(PYTHON) -m pip install -e ".[dev]"
+	$(PYTHON) -m compileall -q elgen   # bytecode for the editable install: pip compiles only what it copies
 
 test:  ## the default test suite (under ~10 min on 2 cores)
 	$(PYTEST) -q -n $(JOBS) -m "not slow"
