@@ -1115,7 +1115,7 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   if (ws->fast) {                   /* each follower's parameter arithmetic, once */
     elgen_int n_rhs, n_hold, n_trigger, t_rhs, t_trigger;
 #if ELGEN_MIXED
-    elgen_int* off[5];
+    elgen_int* off[5] = {NULL, NULL, NULL, NULL, NULL};
     for (k = 0; k < 5; ++k) ok = ok && (off[k] = (elgen_int*)malloc(sizeof(elgen_int) * (size_t)n));
     ws->pcoff_rhs = off[0]; ws->pcoff_hold = off[1]; ws->pcoff_trigger = off[2];
     ws->ttoff_rhs = off[3]; ws->ttoff_trigger = off[4];
