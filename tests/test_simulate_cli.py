@@ -192,3 +192,17 @@ def test_progress_line_and_interrupt_keep_partial_results(tmp_path):
     assert s["status"] == "interrupted" and 0 < s["t_final"] < 5000
     z = np.load(out / "trajectory.npz")
     assert z["t"][-1] == pytest.approx(s["t_final"])
+
+
+def test_fast_exit_flushes_everything_and_keeps_the_exit_code(tmp_path):
+    """`elgen simulate` ends with os._exit after flushing (elgen.cli.FAST_EXIT): the whole report reaches a
+    pipe, and the exit code is the command's."""
+    from elgen.cli import FAST_EXIT
+    assert "simulate" in FAST_EXIT
+    r = run_cli("simulate", PAPER / "sim2_directed.toml", "--t-end", "0.05", "--no-plots", "--json",
+                "--out", tmp_path / "run")
+    assert r.code == 0, r
+    body, _, tail = r.out.rpartition("results in ")
+    assert json.loads(body)["events"]["total"] >= 0 and tail.strip() == str(tmp_path / "run")
+    bad = run_cli("simulate", PAPER / "sim2_directed.toml", "--t-end", "-1")
+    assert bad.code == 2 and "--t-end must be a positive number" in bad.err

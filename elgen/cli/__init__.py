@@ -29,9 +29,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Commands that hold nothing at exit that the interpreter's teardown would release (no worker pools, no
+# temporary folders left to finalizers): the console script ends them with os._exit after flushing, which
+# saves the teardown of casadi, numpy and scipy (about 0.1 s).
+FAST_EXIT = ("simulate",)
+_command: str | None = None
+
+
 def main(argv: list[str] | None = None) -> int:
+    global _command
     parser = build_parser()
     args = parser.parse_args(argv)
+    _command = args.command
     try:
         return int(args.run(args) or 0)
     except ElgenError as exc:
@@ -50,5 +59,18 @@ def main(argv: list[str] | None = None) -> int:
         return 3
 
 
+def entry() -> None:
+    """The ``elgen`` console script and ``python -m elgen``: main(), then the exit (see FAST_EXIT)."""
+    code = main()
+    if _command in FAST_EXIT:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except OSError:            # a closed pipe: nothing more to say
+            pass
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
