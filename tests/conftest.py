@@ -60,3 +60,26 @@ def codegen_dir(tmp_path_factory):
         os.environ.pop("ELGEN_CODEGEN_DIR", None)
     else:
         os.environ["ELGEN_CODEGEN_DIR"] = old
+
+
+@pytest.fixture
+def cli_in(capsys):
+    """The CLI in this process (exit code from main(); no interpreter start-up): for report content."""
+    from elgen.cli import main
+
+    def run(*args):
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return CLIResult(code, out, err)
+    return run
+
+
+@pytest.fixture(scope="module")
+def client():
+    """One 2-process Dask LocalCluster per module (its workers inherit $ELGEN_CODEGEN_DIR from conftest)."""
+    from distributed import Client, LocalCluster
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
+    c = Client(cluster, set_as_default=False)
+    yield c
+    c.close()
+    cluster.close()

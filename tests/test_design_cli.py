@@ -8,18 +8,8 @@ import pytest
 
 import elgen
 
-from conftest import PAPER, CLIResult, run_cli, write_spec
-from elgen.cli import main
+from conftest import PAPER, run_cli, write_spec
 
-
-@pytest.fixture
-def cli_in(capsys):
-    """The CLI in this process (exit code from main(); no interpreter start-up): for report content."""
-    def run(*args):
-        code = main([str(a) for a in args])
-        out, err = capsys.readouterr()
-        return CLIResult(code, out, err)
-    return run
 
 HAND = """
 name = "hand_chain"

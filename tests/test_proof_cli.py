@@ -6,17 +6,7 @@ import json
 
 import pytest
 
-from conftest import AGENTS, PAPER, CLIResult, run_cli, write_spec
-from elgen.cli import main
-
-
-@pytest.fixture
-def cli_in(capsys):
-    def run(*args):
-        code = main([str(a) for a in args])
-        out, err = capsys.readouterr()
-        return CLIResult(code, out, err)
-    return run
+from conftest import AGENTS, PAPER, run_cli, write_spec
 
 
 def _two_link(tmp_path, bounds: str = "", extra: str = ""):

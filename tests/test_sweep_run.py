@@ -21,17 +21,6 @@ store_mod = importlib.import_module("elgen.sweep.store")
 
 
 @pytest.fixture(scope="module")
-def client():
-    """One 2-process LocalCluster for the module (its workers inherit $ELGEN_CODEGEN_DIR from conftest)."""
-    from distributed import Client, LocalCluster
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
-    c = Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
-
-
-@pytest.fixture(scope="module")
 def sim2():
     return elgen.load_spec(SIM2)
 

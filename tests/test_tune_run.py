@@ -24,16 +24,6 @@ KW = dict(vary=BOX, horizon=60.0, tol=0.02, samples=16, batch=8, seed=3, standin
 
 
 @pytest.fixture(scope="module")
-def client():
-    from distributed import Client, LocalCluster
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
-    c = Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
-
-
-@pytest.fixture(scope="module")
 def reference(client, tmp_path_factory):
     out = tmp_path_factory.mktemp("tune_ref")
     return elgen.tune(SIM2, **KW, out=out, client=client)

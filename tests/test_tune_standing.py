@@ -21,16 +21,6 @@ SIM2 = PAPER / "sim2_directed.toml"
 BOX = ["controller.mu=35:100", "trigger.beta1=0.05:0.7", "trigger.beta2=0.05:0.7", "trigger.omega.rate=0.1:1"]
 
 
-@pytest.fixture(scope="module")
-def client():
-    from distributed import Client, LocalCluster
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
-    c = Client(cluster, set_as_default=False)
-    yield c
-    c.close()
-    cluster.close()
-
-
 def _design_json(overrides: dict) -> subprocess.Popen:
     args = [sys.executable, "-m", "elgen", "design", str(SIM2), "--json"]
     for k, v in overrides.items():

@@ -41,11 +41,9 @@ PAPER = DATA / "paper"
 AGENTS = DATA / "agents"
 
 
-def random_digraph_spec(n: int, seed: int = 1, extra_edges: int = 2):
-    """n followers; follower i senses a random earlier vertex (a spanning tree rooted at the leader) and
-    ``extra_edges`` random other followers."""
-    import elgen
-    rng = np.random.default_rng(seed)
+def random_digraph_edges(rng, n: int, extra_edges: int = 2) -> list[list]:
+    """Edges [i, j, a_ij] drawn from ``rng``: follower i senses a random earlier vertex (a spanning tree rooted
+    at the leader, weight 1) and ``extra_edges`` random other followers (weights in [0.2, 1))."""
     edges = []
     for i in range(1, n + 1):
         parent = int(rng.integers(0, i))
@@ -56,6 +54,14 @@ def random_digraph_spec(n: int, seed: int = 1, extra_edges: int = 2):
             if j not in seen:
                 seen.add(j)
                 edges.append([i, j, float(rng.uniform(0.2, 1.0))])
+    return edges
+
+
+def random_digraph_spec(n: int, seed: int = 1, extra_edges: int = 2):
+    """n followers on random_digraph_edges."""
+    import elgen
+    rng = np.random.default_rng(seed)
+    edges = random_digraph_edges(rng, n, extra_edges)
     data = {
         "name": "bench_random_digraph",
         "agent": {"file": str(AGENTS / "two_link.toml"), "parameters": {"g0": 0.0}},

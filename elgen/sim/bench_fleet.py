@@ -19,16 +19,9 @@ AGENTS = data_dir() / "agents"
 def fleet_spec(n: int, kind: str, seed: int = 1):
     """``kind``: "two_link", "rp_arm" or "mixed" (first half two-link, second half RP arms)."""
     import elgen
+    from .bench import random_digraph_edges
     rng = np.random.default_rng(seed)
-    edges = []
-    for i in range(1, n + 1):
-        parent = int(rng.integers(0, i))
-        edges.append([i, parent, 1.0])
-        seen = {parent, i}
-        for j in rng.integers(1, n + 1, size=2):
-            if int(j) not in seen:
-                seen.add(int(j))
-                edges.append([i, int(j), float(rng.uniform(0.2, 1.0))])
+    edges = random_digraph_edges(rng, n)
     two = {"file": str(AGENTS / "two_link.toml"), "parameters": {"g0": 0.0}}
     rp = {"file": str(AGENTS / "rp_arm.toml"), "parameters": {"g0": 0.0}}
     q = np.column_stack([rng.uniform(0.3, 0.9, n), rng.uniform(0.5, 1.2, n)])   # q2 inside the RP slider's travel

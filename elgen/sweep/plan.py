@@ -195,7 +195,8 @@ def parse_random(text: str) -> RandomRange:
     return RandomRange(key, lo, hi)
 
 
-def _lookup(data: dict, key: str):
+def lookup(data: dict, key: str):
+    """(value, found) of the dotted ``key`` in the spec data (list entries 1-based, as followers.2)."""
     node: Any = data
     for part in key.split("."):
         if isinstance(node, list) and part.isdigit() and 1 <= int(part) <= len(node):   # followers.2: 1-based
@@ -238,7 +239,7 @@ def validate_keys(spec: Spec, plan: Plan) -> None:
 
 
 def _shape(spec: Spec, key: str):
-    current, found = _lookup(spec.data, key)
+    current, found = lookup(spec.data, key)
     if found and isinstance(current, list):
         return np.array(current, dtype=object).shape      # entries may be expressions like "pi/6"
     if key in ("initial.q", "initial.dq"):

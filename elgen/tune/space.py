@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 from ..errors import ExpressionError, SpecError
 from ..spec import Spec, expr
-from ..sweep.plan import is_structural
+from ..sweep.plan import is_structural, lookup
 
 CLI = "command line"
 VARY_FORMAT = "KEY=LO:HI (uniform) or KEY=LO:HI:log (log-uniform), e.g. controller.mu=1:100"
@@ -83,18 +83,6 @@ def parse_parameter(text: str) -> Parameter:
     return Parameter(key, lo, hi, scale == "log")
 
 
-def _lookup(data: dict, parts: Sequence[str]) -> tuple[Any, bool]:
-    node: Any = data
-    for part in parts:
-        if isinstance(node, list) and part.isdigit() and 1 <= int(part) <= len(node):
-            node = node[int(part) - 1]
-            continue
-        if not isinstance(node, dict) or part not in node:
-            return None, False
-        node = node[part]
-    return node, True
-
-
 def _is_number(v: Any) -> bool:
     if isinstance(v, bool):
         return False
@@ -143,7 +131,7 @@ def not_tunable_reason(spec: Spec, key: str) -> str | None:
                 "--vary KEY=[...]")
     if len(parts) == 1:
         return f"a whole table; name one of its numbers, e.g. {key}.{'mu' if parts[0] == 'controller' else 'beta1'}"
-    value, found = _lookup(spec.data, key.split("."))
+    value, found = lookup(spec.data, key)
     if found:
         if isinstance(value, dict):
             leaves = _numeric_leaves(value, key)
@@ -181,7 +169,7 @@ def spec_values(spec: Spec, space: SearchSpace) -> dict | None:
     lists with one value count), else None: the spec's gains as a point of the search."""
     out = {}
     for p in space.parameters:
-        value, found = _lookup(spec.data, p.key.split("."))
+        value, found = lookup(spec.data, p.key)
         if not found:
             return None
         flat = value if isinstance(value, list) else [value]
