@@ -112,6 +112,8 @@ def proof_rows(proof: dict) -> list[PropertyRow]:
         lo, hi = (pb.proven, pb.attained) if pb.sense == "lower" else (pb.attained, pb.proven)
         detail = (f"enclosure [{lo:.7g}, {hi:.7g}], gap {pb.gap:.3g}, {pb.boxes} boxes, {pb.seconds:.3g} s "
                   f"({pb.status}); over {', '.join(pb.variables) or 'no coordinates (constant)'}")
+        if pb.method != "branch-and-bound":
+            detail += f"; by {pb.method}"
         status = "pass" if math.isfinite(pb.proven) else "info"
         ds = pb.declared_status
         if ds == "contradicted":

@@ -125,7 +125,7 @@ def _random_search(m, n=2500, seed=7):
 
 def test_ur5e_proven_bounds_contain_an_independent_random_search():
     m = elgen.load_spec(SPECS / "examples" / "ur5e_constant_gain.toml").agent
-    p = prove_bounds(m, budget=6.0, estimates=estimate_bounds(m, starts=2))
+    p = prove_bounds(m, budget=10.0, estimates=estimate_bounds(m, starts=2))
     km, kM, kC = _random_search(m)
     assert p["k_m"].proven <= km and kM <= p["k_M"].proven and kC <= p["k_C"].proven
     assert p["k_g"].proven == 0.0                             # gravity = 0 in this spec

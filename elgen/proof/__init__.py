@@ -6,6 +6,8 @@
 Modules: ball (enclosure rules on arb balls), affine (affine forms), sx_arb (SX instruction lists in
 ball or affine arithmetic), periodic (which coordinates enter only through sin/cos), spectral
 (validated positive definiteness and eigenvalues), enclosure and eigbasis (matrix functions on boxes),
+trigpoly (exact Fourier series of SX graphs), trig_box (Taylor bounds on them, many boxes at once),
+trig_forms (the matrices of the four bounds in that form),
 branch_bound (best-first search), model_bounds (the four bounds of an agent), structure (k_m from a URDF
 chain's Lagrangian), network (Γ, Q, L22 quantities as balls), chain (the design chain in ball
 arithmetic), direct (proof of the direct criterion). See docs/proofs.md.

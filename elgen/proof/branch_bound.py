@@ -111,3 +111,87 @@ def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_t
     neg_ub, _, lo, hi, _ = heap[0]
     return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(-neg_ub), boxes=n,
                         seconds=clock() - start, status=status, worst_box=(lo.tolist(), hi.tolist()))
+
+
+class BatchProblem(Protocol):
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def bound_batch(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For boxes (b x nz): (proven upper bounds, split scores b x nz, points b x nz, values there)."""
+
+
+def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1e-4, abs_tol: float = 1e-12,
+                     max_boxes: int = 50_000_000, seeds: list[tuple[float, np.ndarray]] = (), batch: int = 48,
+                     clock: Callable[[], float] = time.perf_counter) -> SearchResult:
+    """``maximise`` for problems that bound many boxes in one call: each round splits the (up to)
+    ``batch`` boxes with the largest bounds, so the top of the heap is still the proven bound."""
+    start = clock()
+    deadline = start + budget
+    lo0, hi0 = np.asarray(problem.lo, float), np.asarray(problem.hi, float)
+    full = np.maximum(hi0 - lo0, 0.0)
+    best_val, best_pt = -math.inf, 0.5 * (lo0 + hi0)
+    for v, z in seeds:
+        if v > best_val:
+            best_val, best_pt = float(v), np.asarray(z, float)
+
+    def visit(los, his, caps):
+        nonlocal best_val, best_pt
+        ub, score, pts, vals = problem.bound_batch(los, his)
+        i = int(np.argmax(vals))
+        if vals[i] > best_val:
+            best_val, best_pt = float(vals[i]), np.asarray(pts[i], float)
+        ub = np.where(np.isnan(ub), np.inf, ub)
+        return np.minimum(ub, caps), score
+
+    ub, score = visit(lo0[None], hi0[None], np.array([np.inf]))
+    heap = [(-float(ub[0]), 0, lo0, hi0, score[0])]
+    counter, n, status = 1, 1, "converged"
+    while True:
+        top = -heap[0][0]
+        tol = max(rel_tol * abs(best_val), abs_tol)
+        if top <= best_val + tol:
+            break
+        if clock() >= deadline:
+            status = "budget"
+            break
+        if n >= max_boxes:
+            status = "box_limit"
+            break
+        picked = []
+        while heap and len(picked) < batch and -heap[0][0] > best_val + tol:
+            picked.append(heapq.heappop(heap))
+        los, his, caps, stuck = [], [], [], []
+        for neg_ub, cnt, lo, hi, sc in picked:
+            width = hi - lo
+            splittable = width > MIN_WIDTH * np.maximum(full, 1.0)
+            if not splittable.any():
+                stuck.append((neg_ub, cnt, lo, hi, sc))
+                continue
+            s = np.where(splittable, np.nan_to_num(np.asarray(sc, float), nan=np.inf, posinf=np.inf), -1.0)
+            if not np.any(s > 0):
+                s = np.where(splittable, width, -1.0)
+            k = int(np.argmax(s))
+            mid = 0.5 * (lo[k] + hi[k])
+            for a, b in ((lo[k], mid), (mid, hi[k])):
+                clo, chi = lo.copy(), hi.copy()
+                clo[k], chi[k] = a, b
+                los.append(clo)
+                his.append(chi)
+                caps.append(-neg_ub)
+        for item in stuck:
+            heapq.heappush(heap, item)
+        if not los:
+            status = "unresolved"
+            break
+        cub, cscore = visit(np.array(los), np.array(his), np.array(caps))
+        for j in range(len(los)):
+            heapq.heappush(heap, (-float(cub[j]), counter, los[j], his[j], cscore[j]))
+            counter += 1
+        n += len(los)
+        if stuck and -heap[0][0] >= -stuck[0][0] and len(stuck) == len(picked):
+            status = "unresolved"
+            break
+    neg_ub, _, lo, hi, _ = heap[0]
+    return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(-neg_ub), boxes=n,
+                        seconds=clock() - start, status=status, worst_box=(lo.tolist(), hi.tolist()))

@@ -24,11 +24,12 @@ from flint import arb
 
 from ..model.agent import AgentModel
 from .ball import float_up
-from .branch_bound import SearchResult, maximise
+from .branch_bound import SearchResult, maximise, maximise_batched
 from .enclosure import AffineEnclosure
 from .errors import ProofError
 from .periodic import periodic_inputs
 from .eigbasis import lambda_extreme_bound
+from .trig_forms import TrigForms, tensor_norm
 
 BOUND_NAMES = ("k_m", "k_M", "k_C", "k_g")
 DEFAULT_BUDGET = 120.0          # seconds for all four bounds
@@ -49,7 +50,7 @@ class ProvenBound:
     estimate: float | None
     boxes: int
     seconds: float
-    status: str                  # converged | budget | box_limit | unresolved
+    status: str                  # converged | relaxation (k_C's unfolding converged) | budget | box_limit | unresolved
     variables: list = field(default_factory=list)   # the coordinates branched on
     declared: float | None = None
     method: str = "branch-and-bound"                 # or the structural argument that proves it
@@ -182,6 +183,10 @@ class AgentBounds:
         self.where = where
         self.phi = ca.SX.sym("phi", max(p - 1, 0))
         self.p = p
+        self.trig = TrigForms(self.M, self.C, self.g, q, dq)
+        self.f_M = ca.Function("Mf", [q], [ca.densify(self.M)])
+        self.f_g = ca.Function("gf", [q], [ca.densify(self.g)])
+        self.f_Cj = ca.Function("Cjf", [q], [ca.densify(ca.jacobian(ca.vec(self.C), dq))])
 
     def _vars(self, expr: ca.SX) -> tuple[list[int], ca.SX]:
         q = self.model.q_sx
@@ -208,6 +213,18 @@ class AgentBounds:
         hi = np.concatenate([self.hi[dep], np.full(self.p - 1, math.pi)])
         names = [m.coordinates[k] for k in dep] + [f"phi{j + 1}" for j in range(self.p - 1)]
         return _Problem(enc, lo, hi, "max"), dep, names
+
+    def true_value(self, name: str, q: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """The bound's function at q in floats (k_m as −λ_min); k_C also returns the direction of q̇."""
+        if name in ("k_m", "k_M"):
+            lam = np.linalg.eigvalsh(np.array(self.f_M(q), float))
+            return (-float(lam[0]) if name == "k_m" else float(lam[-1])), None
+        if name == "k_g":
+            return float(np.linalg.norm(np.array(self.f_g(q), float))), None
+        J = np.array(self.f_Cj(q), float)                       # vec(C) x p, column-major vec
+        Cj = np.stack([J[:, j].reshape(self.p, self.p, order="F") for j in range(self.p)])
+        v, d = tensor_norm(Cj)
+        return v, d
 
     def full_q(self, dep: list[int], z: np.ndarray) -> np.ndarray:
         q = 0.5 * (self.lo + self.hi)
@@ -237,6 +254,69 @@ def _point(name: str, bounds: AgentBounds, dep: list[int], z: np.ndarray) -> dic
             if bounds.p > 1 else np.ones(1)
         out["dq_direction"] = d.tolist()
     return out
+
+
+TRIG_METHOD = {
+    "k_M": "branch-and-bound on the exact trigonometric form of M (second-order Taylor)",
+    "k_m": "branch-and-bound on the exact trigonometric form of M (second-order Taylor)",
+    "k_g": "branch-and-bound on the exact trigonometric form of g(q)ᵀg(q)",
+    "k_C": "branch-and-bound on the exact trigonometric form of Σ_j C_jᵀC_j (k_C <= its λ_max^½)",
+}
+UNFOLDING_TOL = 1e-3
+SMALL_EXACT_DIM = 4       # k_C: the exact search over q and the q̇ direction is also run up to this many variables
+
+
+class _TrigProblem:
+    def __init__(self, H, lo, hi):
+        self.H, self.lo, self.hi = H, lo, hi
+
+    def bound_batch(self, lo, hi):
+        return self.H.bound(lo, hi)
+
+
+def _sqrt_up(x: float) -> float:
+    return float_up(arb(max(float(x), 0.0)).sqrt()) if math.isfinite(x) else math.inf
+
+
+def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress):
+    """The bound from the exact trigonometric form (elgen.proof.trig_forms), or None when there is none.
+    Returns (SearchResult in the bound's own units, k_m negated; dep; variable names)."""
+    t0 = time.perf_counter()
+    H = bnd.trig.matrix(name)
+    if H is None:
+        return None
+    share = max(share - (time.perf_counter() - t0), 1e-3)      # forming the series counts against the budget
+    dep = list(H.dep)
+    vnames = [bnd.model.coordinates[k] for k in dep]
+    if progress:
+        progress(f"proving {name} over {', '.join(vnames) or 'no coordinates'} (exact trigonometric form, "
+                 f"{H.T} terms, budget {share:.3g} s)")
+    seeds, cands = [], []
+    q_est = None if est is None or est.point.get("q") is None else np.asarray(est.point["q"], float)
+    if q_est is not None and q_est.size == bnd.p:
+        seeds.append((float(np.linalg.eigvalsh(H.value(q_est[dep])[0])[-1]), q_est[dep]))
+        cands.append(q_est)
+    # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)
+    tol = max(rel_tol, UNFOLDING_TOL) if name == "k_C" else rel_tol
+    res = maximise_batched(_TrigProblem(H, bnd.lo[dep], bnd.hi[dep]), budget=max(share, 1e-3), rel_tol=tol,
+                           seeds=seeds)
+    root = name in ("k_C", "k_g")
+    proven = _sqrt_up(res.proven) if root else res.proven
+    cands.insert(0, bnd.full_q(dep, res.point))
+    best = None
+    for q in cands:
+        v, d = bnd.true_value(name, q)
+        if best is None or v > best[0]:
+            best = (v, d, q)
+    v, d, q = best
+    z = q[dep]
+    if name == "k_C":
+        z = np.concatenate([z, angles_of(d)])
+    status = res.status
+    if name == "k_C" and status == "converged" and (proven - v) > rel_tol * abs(v):
+        status = "relaxation"              # the unfolding's maximum is proven; the rest of the gap is the relaxation's
+    return SearchResult(attained=v, point=z, proven=proven, boxes=res.boxes, seconds=res.seconds,
+                        status=status, worst_box=res.worst_box), dep, vnames
 
 
 STRUCTURE_ENOUGH = 0.05   # a structural k_m within 5 % of the attained value ends the search for k_m
@@ -271,15 +351,37 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
             order.remove("k_m")
     tasks = [(n, b) for n in order for b in per_row]
     results: dict[str, list[tuple[SearchResult, AgentBounds, list[int], list[str]]]] = {n: [] for n in order}
+    methods: dict[str, str] = {}
     for i, (name, bnd) in enumerate(tasks):
         left = budget - (time.perf_counter() - start)
         share = max(left, 0.0) / (len(tasks) - i)
-        prob, dep, vnames = bnd.problem(name)
         est = None if estimates is None else estimates.get(name)
+        t0 = time.perf_counter()
+        exact_too = name == "k_C" and len(_dependent(bnd.C, bnd.model.q_sx)) + bnd.p - 1 <= SMALL_EXACT_DIM
+        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress)
+        if trig is not None:
+            res, dep, vnames = trig
+            methods[name] = TRIG_METHOD[name]
+            if res.gap <= rel_tol or not exact_too:
+                results[name].append((res, bnd, dep, vnames))
+                continue
+        prob, odep, onames = bnd.problem(name)
+        rest = max(share - (time.perf_counter() - t0), 1e-3)
         if progress:
-            progress(f"proving {name} over {', '.join(vnames) or 'no coordinates'} (budget {share:.3g} s)")
-        res = maximise(prob, budget=max(share, 1e-3), rel_tol=rel_tol, seeds=_seed(name, est, bnd, dep))
-        results[name].append((res, bnd, dep, vnames))
+            progress(f"proving {name} over {', '.join(onames) or 'no coordinates'} (budget {rest:.3g} s)")
+        old = maximise(prob, budget=rest, rel_tol=rel_tol, seeds=_seed(name, est, bnd, odep))
+        if trig is None:
+            methods[name] = "branch-and-bound"
+            results[name].append((old, bnd, odep, onames))
+            continue
+        # both ran (k_C of a small agent): the better proven bound, the larger value attained
+        src = old if old.attained >= res.attained else res
+        both = SearchResult(attained=src.attained, point=src.point, proven=min(res.proven, old.proven),
+                            boxes=res.boxes + old.boxes, seconds=res.seconds + old.seconds,
+                            status=(old if old.proven <= res.proven else res).status)
+        if old.proven <= res.proven:
+            methods[name] = "branch-and-bound"
+        results[name].append((both, bnd, odep if src is old else dep, onames if src is old else vnames))
     out = {}
     for name in [n for n in BOUND_NAMES if n in order or n in structural]:
         if name in structural:
@@ -297,6 +399,7 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
             point=_point(name, best[1], best[2], best[0].point), estimate=None if est is None else float(est.estimate),
             boxes=sum(r[0].boxes for r in results[name]), seconds=sum(r[0].seconds for r in results[name]),
             status=status, variables=vnames, declared=model.bounds_declared.get(name),
+            method=methods.get(name, "branch-and-bound"),
             every_q=all(b.full_turn[k] for r in results[name] for b, dep in [(r[1], r[2])] for k in dep))
         if name in floors and floors[name][0] > out[name].proven:       # only k_m has a floor
             out[name].proven = float(floors[name][0])

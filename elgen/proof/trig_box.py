@@ -1,0 +1,279 @@
+"""λ_max of a symmetric trigonometric-polynomial matrix over boxes, many boxes at a time.
+
+H(z) has entries h_e(z) = Re Σ_t w_t e^{iα_t·z} (exact series of elgen.proof.trigpoly, coefficients
+rounded to doubles with their exact errors kept). On a box with centre c and half-widths r, with
+θ_t = α_t·δ and ρ_t = Σ_k |α_tk| r_k >= |θ_t|, second-order Taylor with a Lagrange remainder,
+
+    h_e(c + δ) = h_e(c) + ∇h_e(c)·δ + ½ δᵀ∇²h_e(c) δ + R_e,   |R_e| <= Σ_t |w_t| min(ρ_t³/6, 2 + ρ_t + ρ_t²/2)
+
+(|e^{iθ} − 1 − iθ + θ²/2| <= |θ|³/6), and the natural form |h_e(c + δ) − h_e(c)| <= Σ_t |w_t| min(2, ρ_t).
+In the float eigenbasis V of H(c), B(δ) = Vᵀ H V: each entry's range is bounded from the two forms
+(the diagonal one by maximising t δ_k + ½ w δ_k² per coordinate exactly), then λ_max(B) by the best
+2 x 2 compression of elgen.proof.eigbasis or the Collatz–Wielandt bound of the comparison matrix, and
+λ_max(H) <= λ_max(B)/(1 − ε), ε >= ‖VᵀV − I‖₂.
+
+Rounding: the sines and cosines of the centres come from arb (error <= 1 ulp after rounding), the
+rest is IEEE double arithmetic in round-to-nearest, whose error is bounded a priori and added:
+per entry u·κ_e·Σ_t |w_t|(1 + ρ_t + ρ_t²) with κ_e = 2(8K + 8 + T_e) (K coordinates, T_e terms: the
+products of K table entries, the coefficient product, and a dot product of T_e terms, γ_n <= 1.01nu),
+doubled; sums of non-negative terms are inflated by (1 + 2(n + 8)u); the eigenbasis transforms and the
+final formula get an absolute margin of 64 n² u times the magnitudes they combine.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from flint import arb, fmpq
+
+U = 2.0 ** -53
+TINY = 1e-300
+
+
+def _float_err(x: fmpq) -> tuple[float, float]:
+    """(float(x), an upper bound of |float(x) − x|)."""
+    f = float(x)
+    d = abs(fmpq(*float(f).as_integer_ratio()) - x)
+    return f, float(d) * (1 + 4 * U) + TINY if d != 0 else 0.0
+
+
+class TrigMatrix:
+    """A symmetric n x n matrix function of z (the coordinates ``dep`` of q) as float series.
+
+    ``entries``: {(i, j): series} for i <= j, series {α (over all p coordinates): (re, im)} exact
+    (elgen.proof.trigpoly, real functions: z_{−α} = conj z_α); ``sign``: −1 to represent −H."""
+
+    def __init__(self, n: int, entries: dict, p: int, sign: int = 1, dep: list[int] | None = None,
+                 order: int = 2, drop: float = 1e-6):
+        self.n = n
+        self.order = order
+        pairs = [(i, j) for j in range(n) for i in range(j + 1)]
+        self.pairs = pairs
+        self.ne = len(pairs)
+        entries = {ij: {(a[0] if a and isinstance(a[0], tuple) else a): v for a, v in s.items()}
+                   for ij, s in entries.items()}                 # keys (α, ()) of trigpoly or α
+        used = set()
+        for s in entries.values():
+            for a in s:
+                used.update(k for k, x in enumerate(a) if x != 0)
+        self.dep = sorted(used) if dep is None else list(dep)
+        nz = len(self.dep)
+        self.nz = nz
+        al, ws, ce, ent = [], [], [], []
+        for e, (i, j) in enumerate(pairs):
+            s = entries.get((i, j), {})
+            for a, (re, im) in s.items():
+                key = tuple(a[k] for k in self.dep)
+                if any(x != 0 for k, x in enumerate(a) if k not in self.dep):
+                    raise ValueError("a frequency in a coordinate outside dep")
+                first = next((x for x in key if x != 0), 0)
+                if first < 0:
+                    continue                                     # its conjugate carries it
+                mult = 1 if first == 0 else 2                    # z_α e^{iα·z} + conj = 2 Re(z_α e^{iα·z})
+                if first == 0:
+                    im = fmpq(0)                                 # Re z_0 (Im z_0 = 0 for a real entry)
+                fr, er = _float_err(sign * mult * re)
+                fi, ei = _float_err(sign * mult * im)
+                al.append(key)
+                ws.append(complex(fr, fi))
+                ce.append(er + ei)
+                ent.append(e)
+        w_all = np.array(ws, dtype=complex)
+        ce_all = np.array(ce, float)
+        ent_all = np.array(ent, dtype=np.int64)
+        # the smallest terms (together at most ``drop`` of Σ|w|) become a constant radius of their entry:
+        # |Σ_dropped w e^{iα·z}| <= Σ_dropped |w|
+        mags = np.abs(w_all) * (1 + 2 * U) + ce_all
+        keep = np.ones(len(ws), bool)
+        self.const_rad = np.zeros(self.ne)
+        if len(ws) and drop > 0:
+            idx = np.argsort(mags)
+            cut = int(np.searchsorted(np.cumsum(mags[idx]), drop * mags.sum()))
+            gone = idx[:cut]
+            keep[gone] = False
+            np.add.at(self.const_rad, ent_all[gone], mags[gone])
+            self.const_rad *= 1 + 2 * (len(ws) + 8) * U
+        self.dropped = int((~keep).sum())
+        self.T = int(keep.sum())
+        self.alpha = np.array(al, dtype=np.int64).reshape(len(ws), nz)[keep]
+        self.w = w_all[keep]
+        self.ce = ce_all[keep]
+        self.ent = ent_all[keep]
+        self.absw = np.abs(self.w) * (1 + 2 * U)
+        self.D = np.abs(self.alpha).max(axis=0) if self.T else np.zeros(nz, dtype=np.int64)
+        S = np.zeros((self.T, self.ne))
+        S[np.arange(self.T), self.ent] = 1.0
+        self.S = S
+        self.k_pairs = [(k, l) for k in range(nz) for l in range(k, nz)]
+        self.G = np.concatenate([self.alpha[:, [k]] * S for k in range(nz)], axis=1) if nz else np.zeros((self.T, 0))
+        self.Hs = np.concatenate([(self.alpha[:, [k]] * self.alpha[:, [l]]) * S for k, l in self.k_pairs], axis=1) \
+            if nz else np.zeros((self.T, 0))
+        self.absalpha = np.abs(self.alpha).astype(float)
+        self.absW = self.absw[:, None] * S                       # T x ne
+        T_e = np.bincount(self.ent, minlength=self.ne)
+        self.kappa = 2.0 * (8 * nz + 8 + T_e)                    # per entry
+        self.weight_k = (self.absw[:, None] * self.absalpha).sum(axis=0) if self.T else np.zeros(nz)
+        self._tables: list[dict] = [dict() for _ in range(nz)]
+        self.iu = np.triu_indices(n)
+
+    # -- numbers at points ---------------------------------------------------------------------------
+    def _table(self, k: int, x: float) -> np.ndarray:
+        t = self._tables[k].get(x)
+        if t is None:
+            D = int(self.D[k])
+            t = np.empty(2 * D + 1, dtype=complex)
+            ax = arb(x)
+            for m in range(D + 1):
+                s, c = (ax * m).sin_cos()
+                t[D + m] = complex(float(c.mid()), float(s.mid()))
+                t[D - m] = t[D + m].conjugate()
+            self._tables[k][x] = t
+        return t
+
+    def expi(self, c: np.ndarray) -> np.ndarray:
+        """e^{iα_t·c} for a batch of centres (b x nz): b x T."""
+        b = c.shape[0]
+        E = np.ones((b, self.T), dtype=complex)
+        for k in range(self.nz):
+            D = int(self.D[k])
+            tab = np.stack([self._table(k, float(x)) for x in c[:, k]])
+            E *= tab[:, self.alpha[:, k] + D]
+        return E
+
+    def _sym(self, flat: np.ndarray) -> np.ndarray:
+        """(..., ne) upper-triangle entries -> (..., n, n) symmetric."""
+        out = np.zeros(flat.shape[:-1] + (self.n, self.n))
+        for e, (i, j) in enumerate(self.pairs):
+            out[..., i, j] = flat[..., e]
+            out[..., j, i] = flat[..., e]
+        return out
+
+    def value(self, z: np.ndarray) -> np.ndarray:
+        """H at a batch of points (b x nz) -> b x n x n (floats)."""
+        z = np.atleast_2d(np.asarray(z, float))
+        E = np.exp(1j * (z @ self.alpha.T.astype(float)))
+        return self._sym(np.real(E * self.w) @ self.S)
+
+    # -- bounds on boxes -----------------------------------------------------------------------------
+    def bound(self, lo: np.ndarray, hi: np.ndarray):
+        """For boxes (b x nz each): proven upper bounds of λ_max(H) (b,), split scores (b x nz), the
+        centres (b x nz) and λ_max(H(centre)) (floats, attained)."""
+        lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+        b, n, nz = lo.shape[0], self.n, self.nz
+        if self.T == 0 and not self.const_rad.any():            # H = 0 exactly
+            return np.zeros(b), np.zeros((b, nz)), 0.5 * (lo + hi), np.zeros(b)
+        c = 0.5 * (lo + hi)
+        r = np.nextafter(np.maximum(hi - c, c - lo), np.inf)
+        E = self.expi(c)
+        Z = E * self.w
+        Zr, Zi = Z.real, Z.imag
+        val = Zr @ self.S                                        # b x ne
+        grad = -(Zi @ self.G).reshape(b, nz, self.ne)
+        npairs = len(self.k_pairs)
+        rho = (r @ self.absalpha.T) * (1 + (nz + 2) * U)         # b x T
+        infl = 1 + 2 * (self.T + 8) * U
+        if self.order == 2:
+            hess = -(Zr @ self.Hs).reshape(b, npairs, self.ne)
+            phi3 = np.minimum(rho ** 3 / 6, 2 + rho + rho ** 2 / 2)
+        else:                                                    # first order: |remainder| <= Σ|w| ρ²/2
+            hess = np.zeros((b, npairs, self.ne))
+            phi3 = np.minimum(rho ** 2 / 2, 2 + rho)
+        R3 = (phi3 @ self.absW) * infl
+        R0 = (np.minimum(2.0, rho) @ self.absW) * infl
+        RR = 2 * ((((1 + rho + rho ** 2) * self.absw) @ self.S) * (U * self.kappa)
+                  + ((1 + rho + rho ** 2) * self.ce) @ self.S) * infl + self.const_rad
+        Hc = self._sym(val)
+        Gm = self._sym(grad)                                     # b x nz x n x n
+        Wm = self._sym(hess)                                     # b x npairs x n x n
+        lam, V = np.linalg.eigh(Hc)
+        order_ext = n - 1
+        Vt = np.swapaxes(V, -1, -2)
+        B0 = Vt @ Hc @ V
+        Tk = Vt[:, None] @ Gm @ V[:, None]
+        Wk = Vt[:, None] @ Wm @ V[:, None]
+        aV = np.abs(V)
+        aVt = np.swapaxes(aV, -1, -2)
+        R3t = aVt @ self._sym(R3 + RR) @ aV
+        R0t = aVt @ self._sym(R0 + RR) @ aV
+        ck = np.array([0.5 if k == l else 1.0 for k, l in self.k_pairs])
+        rr = np.array([[r[i, k] * r[i, l] for k, l in self.k_pairs] for i in range(b)]) if nz else np.zeros((b, 0))
+        crr = rr * ck                                            # b x npairs
+        lin_rad = np.einsum("bkij,bk->bij", np.abs(Tk), r)
+        quad_rad = np.einsum("bpij,bp->bij", np.abs(Wk), crr)
+        off = lin_rad + quad_rad + R3t
+        # the diagonal: exact per-coordinate maximum of t δ + ½ w δ² on [−r, r], the cross terms by |.|
+        diag_idx = np.arange(n)
+        t = Tk[:, :, diag_idx, diag_idx]                         # b x nz x n
+        kk = [self.k_pairs.index((k, k)) for k in range(nz)]
+        wdiag = Wk[:, kk][:, :, diag_idx, diag_idx]              # b x nz x n
+        rk = r[:, :, None]
+        inner = (wdiag < 0) & (np.abs(t) < -wdiag * rk)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            one_d = np.where(inner, t * t / np.where(inner, -2 * wdiag, 1.0), np.abs(t) * rk + 0.5 * wdiag * rk * rk)
+        cross = [p for p, (k, l) in enumerate(self.k_pairs) if k != l]
+        cross_rad = np.einsum("bpi,bp->bi", np.abs(Wk[:, cross][:, :, diag_idx, diag_idx]), crr[:, cross]) \
+            if cross else np.zeros((b, n))
+        inc3 = one_d.sum(axis=1) + cross_rad + R3t[:, diag_idx, diag_idx]
+        inc0 = R0t[:, diag_idx, diag_idx]
+        B0d = B0[:, diag_idx, diag_idx]
+        mag = (np.abs(Hc).max(axis=(1, 2)) + np.einsum("bk,bk->b", np.abs(Gm).max(axis=(2, 3)), r)
+               + np.einsum("bp,bp->b", np.abs(Wm).max(axis=(2, 3)), crr) + (R0 + R3 + RR).max(axis=1))
+        eps_tr = 64 * n * n * U * mag * 4 + TINY
+        Ud = B0d + np.minimum(inc3, inc0) + eps_tr[:, None]
+        O = np.abs(B0) + np.minimum(off, R0t) + eps_tr[:, None, None]
+        O[:, diag_idx, diag_idx] = 0.0
+        lamB = np.minimum(_compression(Ud, O), _collatz(Ud, O))
+        scale = np.abs(Ud).max(axis=1) + O.sum(axis=(1, 2))
+        lamB = lamB + 64 * n * n * U * scale + TINY
+        F = Vt @ V - np.eye(n)
+        eps = np.sqrt((F * F).sum(axis=(1, 2))) * (1 + 8 * U) + 4 * n * (n + 2) * U
+        with np.errstate(invalid="ignore"):
+            ub = np.where(lamB >= 0, lamB / (1 - eps), lamB / (1 + eps)) * (1 + 4 * U) + TINY
+        ub = np.where((eps < 0.5) & np.isfinite(ub), ub, np.inf)
+        # split scores: the extreme row's linear coupling, its curvature, a share of the remainder
+        ext = order_ext
+        s_lin = np.abs(Tk[:, :, ext, :]).sum(axis=2) * r
+        s_quad = np.zeros((b, nz))
+        for p, (k, l) in enumerate(self.k_pairs):
+            v = np.abs(Wk[:, p, ext, ext]) * crr[:, p]
+            s_quad[:, k] += v
+            if l != k:
+                s_quad[:, l] += v
+        share = r * self.weight_k
+        tot = share.sum(axis=1, keepdims=True)
+        s_rem = R3t[:, ext, ext][:, None] * np.where(tot > 0, share / np.where(tot > 0, tot, 1), 1.0 / max(nz, 1))
+        score = s_lin + s_quad + s_rem
+        return ub, score, c, lam[:, -1]
+
+
+def _compression(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
+    """Best 2 x 2 compression bound over the splits S = {last k indices} (eigh sorts ascending):
+    ½(a + d) + √(¼(a − d)² + β²), a, d Gershgorin bounds of the blocks, β the coupling's Frobenius norm."""
+    b, n = Ud.shape
+    best = np.full(b, np.inf)
+    for k in range(1, n + 1):
+        S, R = list(range(n - k, n)), list(range(n - k))
+        a = (Ud[:, S] + O[:, S][:, :, S].sum(axis=2)).max(axis=1)
+        if R:
+            d = (Ud[:, R] + O[:, R][:, :, R].sum(axis=2)).max(axis=1)
+            beta2 = (O[:, S][:, :, R] ** 2).sum(axis=(1, 2))
+            v = 0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + beta2)
+        else:
+            v = a
+        best = np.minimum(best, v)
+    return best
+
+
+def _collatz(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
+    """λ_max(K) <= max_i (Kx)_i / x_i for x > 0 (Collatz–Wielandt; K = diag(Ud) + O has non-negative
+    off-diagonal entries, so K + sI is non-negative), x the float Perron vector of K."""
+    n = Ud.shape[1]
+    K = O.copy()
+    K[:, np.arange(n), np.arange(n)] = Ud
+    if not np.all(np.isfinite(K)):
+        return np.full(K.shape[0], np.inf)
+    _, vec = np.linalg.eigh(K)
+    x = np.abs(vec[:, :, -1]) + 1e-3 / math.sqrt(n)
+    Kx = (K @ x[:, :, None])[:, :, 0]
+    err = 2 * (n + 2) * U * (np.abs(K) @ x[:, :, None])[:, :, 0]      # the float product's rounding
+    return ((Kx + err) / x * (1 + 2 * U)).max(axis=1)
