@@ -51,18 +51,36 @@ class SearchResult:
         return d / abs(self.attained) if self.attained != 0 else d
 
 
+def _start(problem, seeds):
+    """The root box, its widths, and the best seed: (lo0, hi0, full, best_val, best_pt)."""
+    lo0, hi0 = np.asarray(problem.lo, float), np.asarray(problem.hi, float)
+    best_val, best_pt = -math.inf, 0.5 * (lo0 + hi0)
+    for v, z in seeds:
+        if v > best_val:
+            best_val, best_pt = float(v), np.asarray(z, float)
+    return lo0, hi0, np.maximum(hi0 - lo0, 0.0), best_val, best_pt
+
+
+def _split_coordinate(lo, hi, score, full) -> int | None:
+    """The coordinate to halve: the largest score among those still wider than MIN_WIDTH (the widest
+    when no score is positive); None when none can be split."""
+    width = hi - lo
+    splittable = width > MIN_WIDTH * np.maximum(full, 1.0)
+    if not splittable.any():
+        return None
+    s = np.where(splittable, np.nan_to_num(np.asarray(score, float), nan=np.inf, posinf=np.inf), -1.0)
+    if not np.any(s > 0):
+        s = np.where(splittable, width, -1.0)
+    return int(np.argmax(s))
+
+
 def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_tol: float = 1e-12,
              max_boxes: int = 10_000_000, seeds: list[tuple[float, np.ndarray]] = (),
              clock: Callable[[], float] = time.perf_counter) -> SearchResult:
     """Best-first branch-and-bound; ``seeds``: (value, point) pairs already attained (e.g. an optimiser's)."""
     start = clock()
     deadline = start + budget
-    lo0, hi0 = np.asarray(problem.lo, float), np.asarray(problem.hi, float)
-    full = np.maximum(hi0 - lo0, 0.0)
-    best_val, best_pt = -math.inf, 0.5 * (lo0 + hi0)
-    for v, z in seeds:
-        if v > best_val:
-            best_val, best_pt = float(v), np.asarray(z, float)
+    lo0, hi0, full, best_val, best_pt = _start(problem, seeds)
 
     def visit(lo, hi):
         nonlocal best_val, best_pt
@@ -89,15 +107,10 @@ def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_t
         if n >= max_boxes:
             status = "box_limit"
             break
-        width = hi - lo
-        splittable = width > MIN_WIDTH * np.maximum(full, 1.0)
-        if not splittable.any():
+        k = _split_coordinate(lo, hi, score, full)
+        if k is None:
             status = "unresolved"
             break
-        s = np.where(splittable, np.nan_to_num(np.asarray(score, float), nan=np.inf, posinf=np.inf), -1.0)
-        if not np.any(s > 0):
-            s = np.where(splittable, width, -1.0)
-        k = int(np.argmax(s))
         heapq.heappop(heap)
         mid = 0.5 * (lo[k] + hi[k])
         for a, b in ((lo[k], mid), (mid, hi[k])):
@@ -128,12 +141,7 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
     ``batch`` boxes with the largest bounds, so the top of the heap is still the proven bound."""
     start = clock()
     deadline = start + budget
-    lo0, hi0 = np.asarray(problem.lo, float), np.asarray(problem.hi, float)
-    full = np.maximum(hi0 - lo0, 0.0)
-    best_val, best_pt = -math.inf, 0.5 * (lo0 + hi0)
-    for v, z in seeds:
-        if v > best_val:
-            best_val, best_pt = float(v), np.asarray(z, float)
+    lo0, hi0, full, best_val, best_pt = _start(problem, seeds)
 
     def visit(los, his, caps):
         nonlocal best_val, best_pt
@@ -163,15 +171,10 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
             picked.append(heapq.heappop(heap))
         los, his, caps, stuck = [], [], [], []
         for neg_ub, cnt, lo, hi, sc in picked:
-            width = hi - lo
-            splittable = width > MIN_WIDTH * np.maximum(full, 1.0)
-            if not splittable.any():
+            k = _split_coordinate(lo, hi, sc, full)
+            if k is None:
                 stuck.append((neg_ub, cnt, lo, hi, sc))
                 continue
-            s = np.where(splittable, np.nan_to_num(np.asarray(sc, float), nan=np.inf, posinf=np.inf), -1.0)
-            if not np.any(s > 0):
-                s = np.where(splittable, width, -1.0)
-            k = int(np.argmax(s))
             mid = 0.5 * (lo[k] + hi[k])
             for a, b in ((lo[k], mid), (mid, hi[k])):
                 clo, chi = lo.copy(), hi.copy()
