@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sps
 from flint import arb, fmpq
 
 U = 2.0 ** -53
@@ -105,16 +106,57 @@ class TrigMatrix:
         S[np.arange(self.T), self.ent] = 1.0
         self.S = S
         self.k_pairs = [(k, l) for k in range(nz) for l in range(k, nz)]
-        self.G = np.concatenate([self.alpha[:, [k]] * S for k in range(nz)], axis=1) if nz else np.zeros((self.T, 0))
-        self.Hs = np.concatenate([(self.alpha[:, [k]] * self.alpha[:, [l]]) * S for k, l in self.k_pairs], axis=1) \
-            if nz else np.zeros((self.T, 0))
+        # gradient and Hessian weights α_tk S_te, α_tk α_tl S_te: one nonzero per term and column block
+        self.G = sps.csc_matrix(np.concatenate([self.alpha[:, [k]] * S for k in range(nz)], axis=1)
+                                if nz else np.zeros((self.T, 0)))
+        self.Hs = sps.csc_matrix(np.concatenate([(self.alpha[:, [k]] * self.alpha[:, [l]]) * S
+                                                 for k, l in self.k_pairs], axis=1) if nz else np.zeros((self.T, 0)))
         self.absalpha = np.abs(self.alpha).astype(float)
         self.absW = self.absw[:, None] * S                       # T x ne
         T_e = np.bincount(self.ent, minlength=self.ne)
         self.kappa = 2.0 * (8 * nz + 8 + T_e)                    # per entry
         self.weight_k = (self.absw[:, None] * self.absalpha).sum(axis=0) if self.T else np.zeros(nz)
+        # moments of the weights per entry, so that Σ_t v_t ρ_t^m (ρ_t = Σ_k |α_tk| r_k) is a form in r:
+        # Σ_t v_t ρ_t^m = Σ_{k1..km} r_k1..r_km Σ_t v_t |α_tk1|..|α_tkm|  (exact identity)
+        A = self.absalpha
+        self.mom_w = self._moments(self.absW, A)
+        self.mom_rr = self._moments((self.absw * U)[:, None] * S * self.kappa[None, :] + self.ce[:, None] * S, A)
         self._tables: list[dict] = [dict() for _ in range(nz)]
+        # e^{iα·c} = Π over two groups of coordinates, each a product over its distinct sub-frequencies
+        half = (nz + 1) // 2
+        self.groups = []
+        for g in ([list(range(half)), list(range(half, nz))] if nz else []):
+            if not g:
+                continue
+            keys, inv = np.unique(self.alpha[:, g], axis=0, return_inverse=True)
+            self.groups.append((g, keys, inv.ravel()))
         self.iu = np.triu_indices(n)
+
+    @staticmethod
+    def _moments(V: np.ndarray, A: np.ndarray) -> list[np.ndarray]:
+        """[Σ_t V_te, Σ_t V_te A_tk, Σ_t V_te A_tk A_tl, Σ_t V_te A_tk A_tl A_tm] (ne, ne x nz, ne x nz², ne x nz³)."""
+        nz = A.shape[1]
+        m0 = V.sum(axis=0)
+        m1 = V.T @ A
+        A2 = (A[:, :, None] * A[:, None, :]).reshape(A.shape[0], nz * nz)
+        m2 = V.T @ A2
+        A3 = (A2[:, :, None] * A[:, None, :]).reshape(A.shape[0], nz ** 3)
+        m3 = V.T @ A3
+        return [m0, m1, m2, m3]
+
+    def _radii(self, r: np.ndarray):
+        """Per box and entry: Σ|w|ρ³/6 (Taylor remainder), min(2Σ|w|, Σ|w|ρ) (natural form) and the
+        rounding radius 2(uκΣ|w| + Σ ce)(1 + ρ + ρ²) plus the dropped terms."""
+        b, nz = r.shape
+        r2 = (r[:, :, None] * r[:, None, :]).reshape(b, nz * nz)
+        r3 = (r2[:, :, None] * r[:, None, :]).reshape(b, nz ** 3)
+        infl = 1 + 4 * (self.T + nz ** 3 + 16) * U
+        w0, w1, w2, w3 = self.mom_w
+        R3 = (r3 @ w3.T) * (infl / 6)
+        R0 = np.minimum(2 * w0[None, :], r @ w1.T) * infl
+        e0, e1, e2, _ = self.mom_rr
+        RR = 2 * (e0[None, :] + r @ e1.T + r2 @ e2.T) * infl + self.const_rad
+        return R3, R0, RR
 
     # -- numbers at points ---------------------------------------------------------------------------
     def _table(self, k: int, x: float) -> np.ndarray:
@@ -133,12 +175,14 @@ class TrigMatrix:
     def expi(self, c: np.ndarray) -> np.ndarray:
         """e^{iα_t·c} for a batch of centres (b x nz): b x T."""
         b = c.shape[0]
-        E = np.ones((b, self.T), dtype=complex)
-        for k in range(self.nz):
-            D = int(self.D[k])
-            tab = np.stack([self._table(k, float(x)) for x in c[:, k]])
-            E *= tab[:, self.alpha[:, k] + D]
-        return E
+        E = None
+        for g, keys, inv in self.groups:
+            part = np.ones((b, keys.shape[0]), dtype=complex)
+            for j, k in enumerate(g):
+                tab = np.stack([self._table(k, float(x)) for x in c[:, k]])
+                part *= np.take(tab, keys[:, j] + int(self.D[k]), axis=1)
+            E = np.take(part, inv, axis=1) if E is None else E * np.take(part, inv, axis=1)
+        return np.ones((b, self.T), dtype=complex) if E is None else E
 
     def _sym(self, flat: np.ndarray) -> np.ndarray:
         """(..., ne) upper-triangle entries -> (..., n, n) symmetric."""
@@ -168,20 +212,16 @@ class TrigMatrix:
         Z = E * self.w
         Zr, Zi = Z.real, Z.imag
         val = Zr @ self.S                                        # b x ne
-        grad = -(Zi @ self.G).reshape(b, nz, self.ne)
+        grad = -np.asarray(Zi @ self.G).reshape(b, nz, self.ne)
         npairs = len(self.k_pairs)
-        rho = (r @ self.absalpha.T) * (1 + (nz + 2) * U)         # b x T
-        infl = 1 + 2 * (self.T + 8) * U
+        R3, R0, RR = self._radii(r)
         if self.order == 2:
-            hess = -(Zr @ self.Hs).reshape(b, npairs, self.ne)
-            phi3 = np.minimum(rho ** 3 / 6, 2 + rho + rho ** 2 / 2)
+            hess = -np.asarray(Zr @ self.Hs).reshape(b, npairs, self.ne)
         else:                                                    # first order: |remainder| <= Σ|w| ρ²/2
             hess = np.zeros((b, npairs, self.ne))
-            phi3 = np.minimum(rho ** 2 / 2, 2 + rho)
-        R3 = (phi3 @ self.absW) * infl
-        R0 = (np.minimum(2.0, rho) @ self.absW) * infl
-        RR = 2 * ((((1 + rho + rho ** 2) * self.absw) @ self.S) * (U * self.kappa)
-                  + ((1 + rho + rho ** 2) * self.ce) @ self.S) * infl + self.const_rad
+            nzz = nz * nz
+            r2 = (r[:, :, None] * r[:, None, :]).reshape(b, nzz)
+            R3 = (r2 @ self.mom_w[2].T) * (0.5 * (1 + 4 * (self.T + nzz + 16) * U))
         Hc = self._sym(val)
         Gm = self._sym(grad)                                     # b x nz x n x n
         Wm = self._sym(hess)                                     # b x npairs x n x n
