@@ -4,9 +4,11 @@ H(z) has entries h_e(z) = Re Σ_t w_t e^{iα_t·z} (exact series of elgen.proof.
 rounded to doubles with their exact errors kept). On a box with centre c and half-widths r, with
 θ_t = α_t·δ and ρ_t = Σ_k |α_tk| r_k >= |θ_t|, second-order Taylor with a Lagrange remainder,
 
-    h_e(c + δ) = h_e(c) + ∇h_e(c)·δ + ½ δᵀ∇²h_e(c) δ + R_e,   |R_e| <= Σ_t |w_t| min(ρ_t³/6, 2 + ρ_t + ρ_t²/2)
+    h_e(c + δ) = h_e(c) + ∇h_e(c)·δ + ½ δᵀ∇²h_e(c) δ + R_e,   |R_e| <= Σ_t |w_t| ρ_t³/6
 
-(|e^{iθ} − 1 − iθ + θ²/2| <= |θ|³/6), and the natural form |h_e(c + δ) − h_e(c)| <= Σ_t |w_t| min(2, ρ_t).
+(|e^{iθ} − 1 − iθ + θ²/2| <= |θ|³/6), and the natural form |h_e(c + δ) − h_e(c)| <= min(2Σ_t |w_t|,
+Σ_t |w_t| ρ_t). Both sums are forms in r whose coefficients (moments Σ_t |w_t| |α_tk||α_tl|..) are
+computed once, so a box costs no work per term beyond the centre's value, gradient and Hessian.
 In the float eigenbasis V of H(c), B(δ) = Vᵀ H V: each entry's range is bounded from the two forms
 (the diagonal one by maximising t δ_k + ½ w δ_k² per coordinate exactly), then λ_max(B) by the best
 2 x 2 compression of elgen.proof.eigbasis or the Collatz–Wielandt bound of the comparison matrix, and
@@ -14,9 +16,9 @@ In the float eigenbasis V of H(c), B(δ) = Vᵀ H V: each entry's range is bound
 
 Rounding: the sines and cosines of the centres come from arb (error <= 1 ulp after rounding), the
 rest is IEEE double arithmetic in round-to-nearest, whose error is bounded a priori and added:
-per entry u·κ_e·Σ_t |w_t|(1 + ρ_t + ρ_t²) with κ_e = 2(8K + 8 + T_e) (K coordinates, T_e terms: the
-products of K table entries, the coefficient product, and a dot product of T_e terms, γ_n <= 1.01nu),
-doubled; sums of non-negative terms are inflated by (1 + 2(n + 8)u); the eigenbasis transforms and the
+per entry 2 Σ_t (u κ_e |w_t| + ce_t)(1 + ρ_t + ρ_t²), with ce_t the exact error of rounding the
+coefficient w_t and κ_e = 2(8K + 8 + T_e) for K coordinates and T_e terms (the products of K table
+entries, the coefficient product, and a dot product of T_e terms, γ_n <= 1.01nu); sums of non-negative terms are inflated by (1 + 2(n + 8)u); the eigenbasis transforms and the
 final formula get an absolute margin of 64 n² u times the magnitudes they combine.
 """
 from __future__ import annotations
