@@ -195,3 +195,34 @@ def test_ur5e_k_M_to_the_issue_goal(ur5e):
     rng = np.random.default_rng(8)
     worst = max(np.linalg.eigvalsh(ur5e.M(q))[-1] for q in rng.uniform(-math.pi, math.pi, (1500, ur5e.dof)))
     assert worst <= b.proven and b.attained <= b.proven
+
+
+def test_high_frequencies_at_points_are_above_mpmath():
+    """cos 63z at single points: the sin/cos tables of m·c must be accurate for large m (they are computed
+    at 128 bits), so the bound of a width-0 box is never below the 40-digit value."""
+    mp.mp.dps = 40
+    h = {(63,): (fmpq(1, 2), fmpq(0)), (-63,): (fmpq(1, 2), fmpq(0)), (59,): (fmpq(1, 3), fmpq(1, 5)),
+         (-59,): (fmpq(1, 3), fmpq(-1, 5))}
+    H = TrigMatrix(1, {(0, 0): h}, 1, drop=0.0)
+    rng = np.random.default_rng(9)
+    zs = np.concatenate([[-2.469465240024761], rng.uniform(-math.pi, math.pi, 300)])
+    ub = H.bound(zs[:, None], zs[:, None])[0]
+    for z, u in zip(zs, ub):
+        x = mp.mpf(float(z))
+        exact = mp.cos(63 * x) + mp.mpf(2) / 3 * mp.cos(59 * x) - mp.mpf(2) / 5 * mp.sin(59 * x)
+        assert u >= exact
+
+
+def test_settled_boxes_are_dropped_but_their_bound_is_kept():
+    """A search whose every box settles below best + tol ends with an empty heap and the largest settled
+    bound as the proven value (never below the attained maximum)."""
+    h = {(0,): (fmpq(1), fmpq(0)), (1,): (fmpq(1, 100), fmpq(0)), (-1,): (fmpq(1, 100), fmpq(0))}
+    H = TrigMatrix(1, {(0, 0): h}, 1)
+
+    class P:
+        lo, hi = np.array([-math.pi]), np.array([math.pi])
+
+        def bound_batch(self, lo, hi):
+            return H.bound(lo, hi)
+    res = maximise_batched(P(), budget=10, rel_tol=1e-3)
+    assert res.status == "converged" and 1.02 <= res.proven <= 1.02 * (1 + 1e-3) and res.attained <= 1.02

@@ -155,7 +155,8 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
     ub, score = visit(lo0[None], hi0[None], np.array([np.inf]))
     heap = [(-float(ub[0]), 0, lo0, hi0, score[0])]
     counter, n, status = 1, 1, "converged"
-    while True:
+    pruned = -math.inf          # the largest bound of the boxes dropped as settled (below best + tol)
+    while heap:
         top = -heap[0][0]
         tol = max(rel_tol * abs(best_val), abs_tol)
         if top <= best_val + tol:
@@ -169,6 +170,11 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         picked = []
         while heap and len(picked) < batch and -heap[0][0] > best_val + tol:
             picked.append(heapq.heappop(heap))
+        if _split_coordinate(picked[0][2], picked[0][3], picked[0][4], full) is None:
+            for item in picked:                    # the box holding the bound cannot be split further
+                heapq.heappush(heap, item)
+            status = "unresolved"
+            break
         los, his, caps, stuck = [], [], [], []
         for neg_ub, cnt, lo, hi, sc in picked:
             k = _split_coordinate(lo, hi, sc, full)
@@ -184,17 +190,19 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
                 caps.append(-neg_ub)
         for item in stuck:
             heapq.heappush(heap, item)
-        if not los:
-            status = "unresolved"
-            break
         cub, cscore = visit(np.array(los), np.array(his), np.array(caps))
+        settled = best_val + max(rel_tol * abs(best_val), abs_tol)     # non-decreasing as best_val grows
         for j in range(len(los)):
+            if cub[j] <= settled:                  # it can never be split again: keep only its bound
+                pruned = max(pruned, float(cub[j]))
+                continue
             heapq.heappush(heap, (-float(cub[j]), counter, los[j], his[j], cscore[j]))
             counter += 1
         n += len(los)
-        if stuck and -heap[0][0] >= -stuck[0][0] and len(stuck) == len(picked):
-            status = "unresolved"
-            break
-    neg_ub, _, lo, hi, _ = heap[0]
-    return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(-neg_ub), boxes=n,
-                        seconds=clock() - start, status=status, worst_box=(lo.tolist(), hi.tolist()))
+    if heap and -heap[0][0] >= pruned:
+        neg_ub, _, lo, hi, _ = heap[0]
+        proven, worst = -neg_ub, (lo.tolist(), hi.tolist())
+    else:
+        proven, worst = pruned, ()
+    return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(proven), boxes=n,
+                        seconds=clock() - start, status=status, worst_box=worst)

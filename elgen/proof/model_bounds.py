@@ -226,6 +226,16 @@ class AgentBounds:
         v, d = tensor_norm(Cj)
         return v, d
 
+    def in_box(self, q: np.ndarray) -> np.ndarray | None:
+        """q as a point of the proof's box (full-turn coordinates wrapped into it), or None if outside."""
+        if q.size != self.p:
+            return None
+        q = q.copy()
+        for k in range(self.p):
+            if self.full_turn[k]:
+                q[k] = math.remainder(q[k], 2 * math.pi)
+        return q if np.all((q >= self.lo) & (q <= self.hi)) else None
+
     def full_q(self, dep: list[int], z: np.ndarray) -> np.ndarray:
         q = 0.5 * (self.lo + self.hi)
         q[dep] = z[:len(dep)]
@@ -292,8 +302,8 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
         progress(f"proving {name} over {', '.join(vnames) or 'no coordinates'} (exact trigonometric form, "
                  f"{H.T} terms, budget {share:.3g} s)")
     seeds, cands = [], []
-    q_est = None if est is None or est.point.get("q") is None else np.asarray(est.point["q"], float)
-    if q_est is not None and q_est.size == bnd.p:
+    q_est = None if est is None or est.point.get("q") is None else bnd.in_box(np.asarray(est.point["q"], float))
+    if q_est is not None:
         seeds.append((float(np.linalg.eigvalsh(H.value(q_est[dep])[0])[-1]), q_est[dep]))
         cands.append(q_est)
     # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)

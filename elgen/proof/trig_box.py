@@ -14,7 +14,7 @@ In the float eigenbasis V of H(c), B(δ) = Vᵀ H V: each entry's range is bound
 2 x 2 compression of elgen.proof.eigbasis or the Collatz–Wielandt bound of the comparison matrix, and
 λ_max(H) <= λ_max(B)/(1 − ε), ε >= ‖VᵀV − I‖₂.
 
-Rounding: the sines and cosines of the centres come from arb (error <= 1 ulp after rounding), the
+Rounding: the sines and cosines of m·c come from arb at 128 bits (within ½ ulp after rounding), the
 rest is IEEE double arithmetic in round-to-nearest, whose error is bounded a priori and added:
 per entry 2 Σ_t (u κ_e |w_t| + ce_t)(1 + ρ_t + ρ_t²), with ce_t the exact error of rounding the
 coefficient w_t and κ_e = 2(8K + 8 + T_e) for K coordinates and T_e terms (the products of K table
@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 import scipy.sparse as sps
-from flint import arb, fmpq
+from flint import arb, ctx, fmpq
 
 U = 2.0 ** -53
 TINY = 1e-300
@@ -166,11 +166,12 @@ class TrigMatrix:
         if t is None:
             D = int(self.D[k])
             t = np.empty(2 * D + 1, dtype=complex)
-            ax = arb(x)
-            for m in range(D + 1):
-                s, c = (ax * m).sin_cos()
-                t[D + m] = complex(float(c.mid()), float(s.mid()))
-                t[D - m] = t[D + m].conjugate()
+            with ctx.workprec(128):                              # m·x exact, sin/cos to 128 bits: within ½ ulp
+                ax = arb(x)
+                for m in range(D + 1):
+                    s, c = (ax * m).sin_cos()
+                    t[D + m] = complex(float(c.mid()), float(s.mid()))
+                    t[D - m] = t[D + m].conjugate()
             self._tables[k][x] = t
         return t
 
@@ -266,11 +267,11 @@ class TrigMatrix:
         O[:, diag_idx, diag_idx] = 0.0
         lamB = np.minimum(_compression(Ud, O), _collatz(Ud, O))
         scale = np.abs(Ud).max(axis=1) + O.sum(axis=(1, 2))
-        lamB = lamB + 64 * n * n * U * scale + TINY
+        lamB = _up(lamB + 64 * n * n * U * scale)
         F = Vt @ V - np.eye(n)
         eps = np.sqrt((F * F).sum(axis=(1, 2))) * (1 + 8 * U) + 4 * n * (n + 2) * U
         with np.errstate(invalid="ignore"):
-            ub = np.where(lamB >= 0, lamB / (1 - eps), lamB / (1 + eps)) * (1 + 4 * U) + TINY
+            ub = _up(np.where(lamB >= 0, lamB / (1 - eps), lamB / (1 + eps)))
         ub = np.where((eps < 0.5) & np.isfinite(ub), ub, np.inf)
         # split scores: the extreme row's linear coupling, its curvature, a share of the remainder
         ext = order_ext
@@ -286,6 +287,11 @@ class TrigMatrix:
         s_rem = R3t[:, ext, ext][:, None] * np.where(tot > 0, share / np.where(tot > 0, tot, 1), 1.0 / max(nz, 1))
         score = s_lin + s_quad + s_rem
         return ub, score, c, lam[:, -1]
+
+
+def _up(v: np.ndarray) -> np.ndarray:
+    """v moved up past the rounding of the operation that produced it (either sign)."""
+    return v + np.abs(v) * (4 * U) + TINY
 
 
 def _compression(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
@@ -318,4 +324,4 @@ def _collatz(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
     x = np.abs(vec[:, :, -1]) + 1e-3 / math.sqrt(n)
     Kx = (K @ x[:, :, None])[:, :, 0]
     err = 2 * (n + 2) * U * (np.abs(K) @ x[:, :, None])[:, :, 0]      # the float product's rounding
-    return ((Kx + err) / x * (1 + 2 * U)).max(axis=1)
+    return _up((Kx + err) / x).max(axis=1)

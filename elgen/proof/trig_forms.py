@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .trig_box import TrigMatrix
-from .trigpoly import NotTrig, _Laurent, laurent_outputs, series_of
+from .trigpoly import NotTrig, _Laurent, laurent_outputs, series_add, series_of
 
 MAX_TERMS = 400_000        # exact series larger than this are left to the general interval evaluation
 MAX_TERMS_C = 60_000       # C's series: Σ_j C_jᵀC_j has up to the square of its terms per entry
@@ -56,7 +56,10 @@ class TrigForms:
             w, outs = self._series(self.M, [self.q])
             ser = [series_of(v, w.p) for v in outs]
             self._check_size(name, ser)
-            ent = {(i, j): ser[i + p * j] for j in range(p) for i in range(j + 1)}
+            # the exact symmetric part (xᵀMx sees only it; eigvalsh would read one triangle)
+            ent = {(i, j): ser[i + p * j] if ser[i + p * j] == ser[j + p * i] else
+                   {k: (v[0] / 2, v[1] / 2) for k, v in series_add(ser[i + p * j], ser[j + p * i]).items()}
+                   for j in range(p) for i in range(j + 1)}
             return TrigMatrix(p, ent, p, sign=-1 if name == "k_m" else 1)
         if name == "k_g":
             w, outs = self._series(self.g, [self.q])
