@@ -78,6 +78,15 @@ class Specialized:
     ntt: int
 
 
+def _entry(k: int, prefix: str, slot: dict, syms: list, exprs: list, source: list):
+    """The scalar symbol standing for value ``k`` (source[k]), made and recorded on first use."""
+    if k not in slot:
+        slot[k] = ca.SX.sym(f"{prefix}_{len(syms)}")
+        syms.append(slot[k])
+        exprs.append(source[k])
+    return slot[k]
+
+
 class _Replay:
     def __init__(self):
         self.exprs: list = []            # SX in the parameters, for the _Par values
@@ -98,17 +107,9 @@ class _Replay:
         if isinstance(v, _Const):
             return ca.SX(float(v))
         if isinstance(v, _Par):
-            if v.k not in self.slot:
-                self.slot[v.k] = ca.SX.sym(f"pc_{len(self.pc_syms)}")
-                self.pc_syms.append(self.slot[v.k])
-                self.pc_exprs.append(self.exprs[v.k])
-            return self.slot[v.k]
+            return _entry(v.k, "pc", self.slot, self.pc_syms, self.pc_exprs, self.exprs)
         if isinstance(v, _Time):
-            if v.k not in self.t_slot:
-                self.t_slot[v.k] = ca.SX.sym(f"tt_{len(self.tt_syms)}")
-                self.tt_syms.append(self.t_slot[v.k])
-                self.tt_exprs.append(self.t_exprs[v.k])
-            return self.t_slot[v.k]
+            return _entry(v.k, "tt", self.t_slot, self.tt_syms, self.tt_exprs, self.t_exprs)
         return v
 
     def time(self, expr) -> _Time:

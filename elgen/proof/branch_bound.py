@@ -74,6 +74,17 @@ def _split_coordinate(lo, hi, score, full) -> int | None:
     return int(np.argmax(s))
 
 
+def _stopped(top: float, best_val: float, tol: float, now: float, deadline: float, n: int, max_boxes: int):
+    """Why the search ends here (converged, budget, box_limit), or None to go on."""
+    if top <= best_val + tol:
+        return "converged"
+    if now >= deadline:
+        return "budget"
+    if n >= max_boxes:
+        return "box_limit"
+    return None
+
+
 def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_tol: float = 1e-12,
              max_boxes: int = 10_000_000, seeds: list[tuple[float, np.ndarray]] = (),
              clock: Callable[[], float] = time.perf_counter) -> SearchResult:
@@ -95,17 +106,11 @@ def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_t
     ub, score = visit(lo0, hi0)
     heap = [(-ub, 0, lo0, hi0, score)]
     counter = 1
-    status = "converged"
     while True:
         neg_ub, _, lo, hi, score = heap[0]
         top = -neg_ub
-        if top <= best_val + max(rel_tol * abs(best_val), abs_tol):
-            break
-        if clock() >= deadline:
-            status = "budget"
-            break
-        if n >= max_boxes:
-            status = "box_limit"
+        status = _stopped(top, best_val, max(rel_tol * abs(best_val), abs_tol), clock(), deadline, n, max_boxes)
+        if status:
             break
         k = _split_coordinate(lo, hi, score, full)
         if k is None:
@@ -157,15 +162,10 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
     counter, n, status = 1, 1, "converged"
     pruned = -math.inf          # the largest bound of the boxes dropped as settled (below best + tol)
     while heap:
-        top = -heap[0][0]
         tol = max(rel_tol * abs(best_val), abs_tol)
-        if top <= best_val + tol:
-            break
-        if clock() >= deadline:
-            status = "budget"
-            break
-        if n >= max_boxes:
-            status = "box_limit"
+        stop = _stopped(-heap[0][0], best_val, tol, clock(), deadline, n, max_boxes)
+        if stop:
+            status = stop
             break
         picked = []
         while heap and len(picked) < batch and -heap[0][0] > best_val + tol:

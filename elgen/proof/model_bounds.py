@@ -186,7 +186,7 @@ class AgentBounds:
         self.trig = TrigForms(self.M, self.C, self.g, q, dq)
         self.f_M = ca.Function("Mf", [q], [ca.densify(self.M)])
         self.f_g = ca.Function("gf", [q], [ca.densify(self.g)])
-        self.f_Cj = ca.Function("Cjf", [q], [ca.densify(ca.jacobian(ca.vec(self.C), dq))])
+        self._f_Cj = None                                       # ∂vec(C)/∂q̇, formed when k_C needs it
 
     def _vars(self, expr: ca.SX) -> tuple[list[int], ca.SX]:
         q = self.model.q_sx
@@ -221,7 +221,10 @@ class AgentBounds:
             return (-float(lam[0]) if name == "k_m" else float(lam[-1])), None
         if name == "k_g":
             return float(np.linalg.norm(np.array(self.f_g(q), float))), None
-        J = np.array(self.f_Cj(q), float)                       # vec(C) x p, column-major vec
+        if self._f_Cj is None:
+            m = self.model
+            self._f_Cj = ca.Function("Cjf", [m.q_sx], [ca.densify(ca.jacobian(ca.vec(self.C), m.dq_sx))])
+        J = np.array(self._f_Cj(q), float)                      # vec(C) x p, column-major vec
         Cj = np.stack([J[:, j].reshape(self.p, self.p, order="F") for j in range(self.p)])
         v, d = tensor_norm(Cj)
         return v, d
@@ -308,7 +311,7 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
         cands.append(q_est)
     # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)
     tol = max(rel_tol, UNFOLDING_TOL) if name == "k_C" else rel_tol
-    res = maximise_batched(_TrigProblem(H, bnd.lo[dep], bnd.hi[dep]), budget=max(share, 1e-3), rel_tol=tol,
+    res = maximise_batched(_TrigProblem(H, bnd.lo[dep], bnd.hi[dep]), budget=share, rel_tol=tol,
                            seeds=seeds)
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven

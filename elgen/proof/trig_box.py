@@ -47,9 +47,8 @@ class TrigMatrix:
     (elgen.proof.trigpoly, real functions: z_{−α} = conj z_α); ``sign``: −1 to represent −H."""
 
     def __init__(self, n: int, entries: dict, p: int, sign: int = 1, dep: list[int] | None = None,
-                 order: int = 2, drop: float = 1e-6):
+                 drop: float = 1e-6):
         self.n = n
-        self.order = order
         pairs = [(i, j) for j in range(n) for i in range(j + 1)]
         self.pairs = pairs
         self.ne = len(pairs)
@@ -96,7 +95,6 @@ class TrigMatrix:
             keep[gone] = False
             np.add.at(self.const_rad, ent_all[gone], mags[gone])
             self.const_rad *= 1 + 2 * (len(ws) + 8) * U
-        self.dropped = int((~keep).sum())
         self.T = int(keep.sum())
         self.alpha = np.array(al, dtype=np.int64).reshape(len(ws), nz)[keep]
         self.w = w_all[keep]
@@ -108,21 +106,24 @@ class TrigMatrix:
         S[np.arange(self.T), self.ent] = 1.0
         self.S = S
         self.k_pairs = [(k, l) for k in range(nz) for l in range(k, nz)]
+        self.ki = np.array([k for k, _ in self.k_pairs], dtype=np.int64)
+        self.li = np.array([l for _, l in self.k_pairs], dtype=np.int64)
+        self.ck = np.where(self.ki == self.li, 0.5, 1.0)         # ½δᵀHδ = Σ_k ½H_kk δ_k² + Σ_{k<l} H_kl δ_k δ_l
+        self.kk = [self.k_pairs.index((k, k)) for k in range(nz)]
+        self.cross = [p for p, (k, l) in enumerate(self.k_pairs) if k != l]
         # gradient and Hessian weights α_tk S_te, α_tk α_tl S_te: one nonzero per term and column block
         self.G = sps.csc_matrix(np.concatenate([self.alpha[:, [k]] * S for k in range(nz)], axis=1)
                                 if nz else np.zeros((self.T, 0)))
         self.Hs = sps.csc_matrix(np.concatenate([(self.alpha[:, [k]] * self.alpha[:, [l]]) * S
                                                  for k, l in self.k_pairs], axis=1) if nz else np.zeros((self.T, 0)))
-        self.absalpha = np.abs(self.alpha).astype(float)
-        self.absW = self.absw[:, None] * S                       # T x ne
+        A = np.abs(self.alpha).astype(float)
         T_e = np.bincount(self.ent, minlength=self.ne)
-        self.kappa = 2.0 * (8 * nz + 8 + T_e)                    # per entry
-        self.weight_k = (self.absw[:, None] * self.absalpha).sum(axis=0) if self.T else np.zeros(nz)
+        kappa = 2.0 * (8 * nz + 8 + T_e)                         # per entry
+        self.weight_k = (self.absw[:, None] * A).sum(axis=0) if self.T else np.zeros(nz)
         # moments of the weights per entry, so that Σ_t v_t ρ_t^m (ρ_t = Σ_k |α_tk| r_k) is a form in r:
         # Σ_t v_t ρ_t^m = Σ_{k1..km} r_k1..r_km Σ_t v_t |α_tk1|..|α_tkm|  (exact identity)
-        A = self.absalpha
-        self.mom_w = self._moments(self.absW, A)
-        self.mom_rr = self._moments((self.absw * U)[:, None] * S * self.kappa[None, :] + self.ce[:, None] * S, A)
+        self.mom_w = self._moments(self.absw[:, None] * S, A)
+        self.mom_rr = self._moments((self.absw * U)[:, None] * S * kappa[None, :] + self.ce[:, None] * S, A)
         self._tables: list[dict] = [dict() for _ in range(nz)]
         # e^{iα·c} = Π over two groups of coordinates, each a product over its distinct sub-frequencies
         half = (nz + 1) // 2
@@ -132,7 +133,6 @@ class TrigMatrix:
                 continue
             keys, inv = np.unique(self.alpha[:, g], axis=0, return_inverse=True)
             self.groups.append((g, keys, inv.ravel()))
-        self.iu = np.triu_indices(n)
 
     @staticmethod
     def _moments(V: np.ndarray, A: np.ndarray) -> list[np.ndarray]:
@@ -216,20 +216,13 @@ class TrigMatrix:
         Zr, Zi = Z.real, Z.imag
         val = Zr @ self.S                                        # b x ne
         grad = -np.asarray(Zi @ self.G).reshape(b, nz, self.ne)
-        npairs = len(self.k_pairs)
+        hess = -np.asarray(Zr @ self.Hs).reshape(b, len(self.k_pairs), self.ne)
         R3, R0, RR = self._radii(r)
-        if self.order == 2:
-            hess = -np.asarray(Zr @ self.Hs).reshape(b, npairs, self.ne)
-        else:                                                    # first order: |remainder| <= Σ|w| ρ²/2
-            hess = np.zeros((b, npairs, self.ne))
-            nzz = nz * nz
-            r2 = (r[:, :, None] * r[:, None, :]).reshape(b, nzz)
-            R3 = (r2 @ self.mom_w[2].T) * (0.5 * (1 + 4 * (self.T + nzz + 16) * U))
         Hc = self._sym(val)
         Gm = self._sym(grad)                                     # b x nz x n x n
         Wm = self._sym(hess)                                     # b x npairs x n x n
         lam, V = np.linalg.eigh(Hc)
-        order_ext = n - 1
+        ext = n - 1                                              # eigh sorts ascending: the extreme index
         Vt = np.swapaxes(V, -1, -2)
         B0 = Vt @ Hc @ V
         Tk = Vt[:, None] @ Gm @ V[:, None]
@@ -238,22 +231,19 @@ class TrigMatrix:
         aVt = np.swapaxes(aV, -1, -2)
         R3t = aVt @ self._sym(R3 + RR) @ aV
         R0t = aVt @ self._sym(R0 + RR) @ aV
-        ck = np.array([0.5 if k == l else 1.0 for k, l in self.k_pairs])
-        rr = np.array([[r[i, k] * r[i, l] for k, l in self.k_pairs] for i in range(b)]) if nz else np.zeros((b, 0))
-        crr = rr * ck                                            # b x npairs
+        crr = r[:, self.ki] * r[:, self.li] * self.ck            # b x npairs
         lin_rad = np.einsum("bkij,bk->bij", np.abs(Tk), r)
         quad_rad = np.einsum("bpij,bp->bij", np.abs(Wk), crr)
         off = lin_rad + quad_rad + R3t
         # the diagonal: exact per-coordinate maximum of t δ + ½ w δ² on [−r, r], the cross terms by |.|
         diag_idx = np.arange(n)
         t = Tk[:, :, diag_idx, diag_idx]                         # b x nz x n
-        kk = [self.k_pairs.index((k, k)) for k in range(nz)]
-        wdiag = Wk[:, kk][:, :, diag_idx, diag_idx]              # b x nz x n
+        wdiag = Wk[:, self.kk][:, :, diag_idx, diag_idx]              # b x nz x n
         rk = r[:, :, None]
         inner = (wdiag < 0) & (np.abs(t) < -wdiag * rk)
         with np.errstate(divide="ignore", invalid="ignore"):
             one_d = np.where(inner, t * t / np.where(inner, -2 * wdiag, 1.0), np.abs(t) * rk + 0.5 * wdiag * rk * rk)
-        cross = [p for p, (k, l) in enumerate(self.k_pairs) if k != l]
+        cross = self.cross
         cross_rad = np.einsum("bpi,bp->bi", np.abs(Wk[:, cross][:, :, diag_idx, diag_idx]), crr[:, cross]) \
             if cross else np.zeros((b, n))
         inc3 = one_d.sum(axis=1) + cross_rad + R3t[:, diag_idx, diag_idx]
@@ -274,7 +264,6 @@ class TrigMatrix:
             ub = _up(np.where(lamB >= 0, lamB / (1 - eps), lamB / (1 + eps)))
         ub = np.where((eps < 0.5) & np.isfinite(ub), ub, np.inf)
         # split scores: the extreme row's linear coupling, its curvature, a share of the remainder
-        ext = order_ext
         s_lin = np.abs(Tk[:, :, ext, :]).sum(axis=2) * r
         s_quad = np.zeros((b, nz))
         for p, (k, l) in enumerate(self.k_pairs):

@@ -251,18 +251,6 @@ def trig_outputs(f: ca.Function, q_input: int = 0, poly_inputs: tuple[int, ...] 
     return [[series_of(v, w.p) for v in out] for out in outs]
 
 
-# -- series arithmetic (exact) -----------------------------------------------------------------------
-def series_mul(a: dict, b: dict) -> dict:
-    """Product of two series in q alone (keys (α, ()))."""
-    out: dict = {}
-    for (ka, _), (ar, ai) in a.items():
-        for (kb, _), (br, bi) in b.items():
-            k = (tuple(x + y for x, y in zip(ka, kb)), ())
-            re, im = out.get(k, (fmpq(0), fmpq(0)))
-            out[k] = (re + ar * br - ai * bi, im + ar * bi + ai * br)
-    return {k: v for k, v in out.items() if v[0] != 0 or v[1] != 0}
-
-
 def series_add(a: dict, b: dict, sign: int = 1) -> dict:
     out = dict(a)
     for k, (br, bi) in b.items():
@@ -270,7 +258,3 @@ def series_add(a: dict, b: dict, sign: int = 1) -> dict:
         out[k] = (re + sign * br, im + sign * bi)
     return {k: v for k, v in out.items() if v[0] != 0 or v[1] != 0}
 
-
-def coefficient_of(series: dict, e: tuple[int, ...]) -> dict:
-    """The part of a series with polynomial-input exponents e, as a series in q alone."""
-    return {(a, ()): v for (a, ee), v in series.items() if ee == e}
