@@ -44,7 +44,7 @@ def _hand(tmp_path, mu=200.0, design=""):
 
 
 def test_simulation2_json_has_the_fields_and_the_verdict(cli_in):
-    r = cli_in("design", PAPER / "sim2_directed.toml", "--json")
+    r = cli_in("design", PAPER / "sim2_directed.toml", "--json", "--certifiers", "corollary2,direct")
     assert r.code == 0, r
     d = json.loads(r.out)
     assert d["controller"] == "constant_gain"
@@ -94,7 +94,7 @@ def test_certified_gains_pass_strict(tmp_path, cli_in):
 
 def test_set_override_reaches_the_design(tmp_path, cli_in):
     spec = _hand(tmp_path, mu=200.0)
-    r = cli_in("design", spec, "--strict", "--set", "controller.mu=2.0")
+    r = cli_in("design", spec, "--strict", "--set", "controller.mu=0.05")
     assert r.code == 1 and "NOT certified" in r.out
 
 

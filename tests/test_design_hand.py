@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import elgen
+from elgen.design.constant_gain import CHAIN_CERTIFIERS
 
 from conftest import write_spec
 
@@ -66,6 +67,7 @@ def hand(mu, b1, b2):
     h["rho2"] = 0.5 * GL * Km - GL**2 * Km**2 / (LMIN * mu**2)
     h["rho3_paper"] = 0.5 * GL * Km - 0.5 * KM**2 / (LMIN * mu**2)
     h["rho3"] = h["rho3_sharp"] = 1 / 8 - 1 / (3 * mu**2)        # ½·¼·1 − ½·¼·4·(2/3)/μ²
+    h["rho3_schur"] = 1 / 8 - 1 / (6 * mu**2)                   # ½·¼·1·(1 − 2·(2/3)/μ²): the v-Schur complement
     h["rho3_u"] = LMIN / 2 - 1 / mu**2                          # ½λ_min − ½·1·2/μ²
     h["mu4"] = math.sqrt(8 / 3)                                 # (k_M² ‖S‖ / k_m)^½
     h["mu5"] = math.sqrt(2 / LMIN)
@@ -147,7 +149,8 @@ def bisect(f, lo, hi, tol=1e-13):
 @pytest.fixture(scope="module")
 def res(tmp_path_factory):
     spec = elgen.load_spec(write_spec(tmp_path_factory.mktemp("hand"), SPEC))
-    return elgen.design(spec)
+    # the hand calculation is the chain's, with the sharp ρ_3 (the Schur one is checked as a quantity)
+    return elgen.design(spec, certifiers=CHAIN_CERTIFIERS, rho3="sharp")
 
 
 def test_network_quantities(res):

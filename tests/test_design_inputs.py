@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import elgen
+from elgen.design.constant_gain import CHAIN_CERTIFIERS
 from elgen.design.inputs import gather_inputs
 
 from conftest import write_spec
@@ -58,7 +59,7 @@ def test_time_trigger_has_no_state_terms(tmp_path):
     text = BASE.replace('kind = "mixed"\nbeta1 = [0.1, 0.3, 0.2]\nbeta2 = 0.05\n', 'kind = "time"\n')
     inp = gather_inputs(elgen.load_spec(write_spec(tmp_path, text)))
     assert (inp.beta1, inp.beta2) == (0.0, 0.0)
-    res = elgen.design(elgen.load_spec(write_spec(tmp_path, text)))
+    res = elgen.design(elgen.load_spec(write_spec(tmp_path, text)), certifiers=CHAIN_CERTIFIERS)
     assert np.isfinite(res.mu_min) and res.mu_min_certificate.quantities["A4"] == 0.0
 
 
@@ -67,7 +68,7 @@ def test_state_trigger_has_no_offset(tmp_path):
     spec = elgen.load_spec(write_spec(tmp_path, text))
     inp = gather_inputs(spec)
     assert inp.omega_bar0 == 0.0 and inp.beta1 == 0.3
-    res = elgen.design(spec)
+    res = elgen.design(spec, certifiers=CHAIN_CERTIFIERS)
     q = res.mu_min_certificate.quantities
     assert q["A5"] == 0.0 and q["A6"] == 0.0 and np.isfinite(res.mu_min)
     assert res.mu_min_certificate.holds

@@ -12,7 +12,7 @@ import pytest
 
 import elgen
 from elgen.design import gamma_lmi
-from elgen.design.constant_gain import chain_data, certificate
+from elgen.design.constant_gain import CHAIN_CERTIFIERS, chain_data, certificate
 from elgen.design.solve import ChainSolver
 
 from conftest import PAPER
@@ -21,7 +21,7 @@ from conftest import PAPER
 @pytest.fixture(scope="module")
 def sim2():
     spec = elgen.load_spec(PAPER / "sim2_directed.toml")
-    return spec, elgen.design(spec)
+    return spec, elgen.design(spec, certifiers=CHAIN_CERTIFIERS)     # the chain's own numbers
 
 
 def _solver(res, certifier: str = "corollary2"):
@@ -56,7 +56,7 @@ def test_simulation2_gains_are_not_certified_and_by_how_much(sim2):
 
 def test_paper_form_of_rho3_with_mmatrix_gamma_needs_mu_in_the_hundreds(sim2):
     spec, _ = sim2
-    res = elgen.design(spec, gamma="mmatrix", rho3="paper")
+    res = elgen.design(spec, gamma="mmatrix", rho3="paper", certifiers=CHAIN_CERTIFIERS)
     assert res.gamma.method == "mmatrix"
     assert 100 < res.mu_min < 1000
     # there μ*_4 (ρ_3 > 0) binds: μ_min equals it

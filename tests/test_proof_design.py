@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import elgen
-from elgen.design.constant_gain import certificate, chain_data
+from elgen.design.constant_gain import CHAIN_CERTIFIERS, certificate, chain_data
 from elgen.design.solve import ChainSolver
 from elgen.proof.network import network_balls
 
@@ -21,7 +21,7 @@ from conftest import PAPER
 @pytest.fixture(scope="module")
 def sim2():
     spec = elgen.load_spec(PAPER / "sim2_directed.toml")
-    return spec, elgen.design(spec)
+    return spec, elgen.design(spec, certifiers=CHAIN_CERTIFIERS)     # the chain's certificates
 
 
 def p_dense(q: dict, n: int = 900) -> tuple[float, tuple]:
@@ -113,7 +113,7 @@ def test_standing_is_conditional_on_estimates_and_proven_with_proven_bounds(sim2
     assert d["certificate"]["standing"] == "conditional" and len(d["certificate"]["unproven"]) == 4
     assert d["certified"]["at_mu_min"]["certifier"] == "direct"
     assert d["certified"]["at_mu_min"]["safety_margin"] == 1e-6
-    proven = elgen.design(spec, prove=True, budget=20)
+    proven = elgen.design(spec, prove=True, budget=20, certifiers=CHAIN_CERTIFIERS)
     assert proven.standing == "proven" and proven.unproven == ()
     assert proven.mu_min_certificate.standing == "proven"
     assert all(proven.inputs.sources[k].startswith("proven") for k in ("k_m", "k_M", "k_C", "k_g"))

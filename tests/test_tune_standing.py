@@ -16,9 +16,9 @@ from elgen.tune.standing import standing_from_design_json
 from conftest import PAPER, ROOT
 
 SIM2 = PAPER / "sim2_directed.toml"
-# around the certified set of Simulation 2 (mu_min = 45.7 at beta = 0; the paper's beta = 0.6 from mu = 76);
-# omega's rate varies too: like mu and the betas it enters no design context
-BOX = ["controller.mu=35:100", "trigger.beta1=0.05:0.7", "trigger.beta2=0.05:0.7", "trigger.omega.rate=0.1:1"]
+# around the certified set of Simulation 2 (mu_min = 25.0 at beta = 0 by the LMI certificate, 45.7 by the
+# chain's); omega's rate varies too: like mu and the betas it enters no design context
+BOX = ["controller.mu=15:100", "trigger.beta1=0.05:0.7", "trigger.beta2=0.05:0.7", "trigger.omega.rate=0.1:1"]
 
 
 def _design_json(overrides: dict) -> subprocess.Popen:
@@ -37,7 +37,7 @@ def test_certified_only_and_the_standing_equals_elgen_design_json(client, tmp_pa
     rejected = pts[pts["status"] == "not_certified"]
     assert len(simulated) == 6 and simulated["certified"].all()
     assert (simulated["standing"] == "conditional").all()          # k_m, k_M, k_C, k_g are estimates
-    assert set(simulated["certifier"]) <= {"corollary2", "direct"}
+    assert set(simulated["certifier"]) <= {"corollary2", "direct", "lmi"}
     assert len(rejected) >= 1 and (~rejected["certified"].astype(bool)).all()
     assert (rejected["ids"].fillna("") == "").all()                # proposals that were not simulated
     ran = pd.concat([pd.read_csv(f) for f in sorted((tmp_path / "batches").glob("b*/results.csv"))])

@@ -24,6 +24,23 @@ def register(sub) -> None:
                         "instead of estimates, so that the certificates' standing can be 'proven'")
     p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
                    help="wall time for those proofs (default 120)")
+    p.add_argument("--recommend", action="store_true",
+                   help="search the certified gains of least price F = max(events/E0, time/T0, peak|tau|/P0) "
+                        "against the spec's own gains (network.scale, controller.mu, trigger.beta1/2, "
+                        "trigger.omega.scale), each point simulated (dopri5); proves the bounds first unless "
+                        "--no-prove. Exit 1 when no certified point fits the torque budget")
+    p.add_argument("--tau-max", default=None, metavar="T",
+                   help="torque budget for --recommend: a number or one per joint (comma-separated); default "
+                        "[agent] tau_max")
+    p.add_argument("--horizon", type=float, default=150.0, metavar="T",
+                   help="simulated time per --recommend run (default 150)")
+    p.add_argument("--evaluations", type=int, default=40, metavar="N",
+                   help="points --recommend certifies and simulates (default 40)")
+    p.add_argument("--no-prove", action="store_true",
+                   help="--recommend with the estimated (or declared) bounds: standing conditional")
+    p.add_argument("--certifiers", default=None, metavar="LIST",
+                   help="the arguments of Part 2 to search, comma-separated: corollary2, direct, lmi (default: "
+                        "[design] certifiers, else all three)")
     p.set_defaults(run=run)
 
 
@@ -47,7 +64,9 @@ HEAD = ["inequality", "label", "value", "", "bound", "margin", "holds"]
 
 def _print_constant_gain(spec, res) -> None:
     from ..design.constant_gain import QUANTITY_LABELS
+    from ..design.lmi import QUANTITIES as LMI_QUANTITIES
     from ..design.result import CERTIFIER_NAMES
+    LMI_LABELS = {k: (sym, what) for k, sym, what in LMI_QUANTITIES}
     inp, g = res.inputs, res.gamma
     print(f"spec {spec.name}: constant_gain controller (Theorem theorem:directed_main_MI), {spec.n} followers, "
           f"dof {spec.dof}")
@@ -76,8 +95,7 @@ def _print_constant_gain(spec, res) -> None:
         ds, dx, dy = res.default_choices
         others = "; ".join(f"{_CERT_SHORT[k]}: {_f(v['mu_min'])}" for k, v in res.certifiers.items()
                            if k != cert.certifier)
-        free = (f"split = {_f(ch[0], 4)}, " if cert.certifier == "corollary2" else "") + \
-            f"theta_x = {_f(ch[1], 4)}, theta_y = {_f(ch[2], 4)}"
+        free = _choices_text(cert)
         print(f"  mu_min = {_f(res.mu_min)}  (beta1 = beta2 -> 0; certifier: {CERTIFIER_NAMES[cert.certifier]}"
               f"{'; ' + others if others else ''}; {free})")
         print(f"  certificate at mu = {_f(cert.gains[0], 9)} = mu_min (1 + {cert.margin:g}) (safety margin inside "
@@ -98,8 +116,10 @@ def _print_constant_gain(spec, res) -> None:
                       f"bound: {_standing_text(c)}")
         print()
         q = cert.quantities
-        print_table([(QUANTITY_LABELS[k][0], _f(v), QUANTITY_LABELS[k][1]) for k, v in q.items()],
-                    ["quantity", "value", "meaning"], title=f"the chain at the certificate mu = {_f(cert.gains[0], 9)}:")
+        labels = LMI_LABELS if cert.certifier == "lmi" else QUANTITY_LABELS
+        what = "the LMI certificate" if cert.certifier == "lmi" else "the chain"
+        print_table([(labels[k][0], _f(v), labels[k][1]) for k, v in q.items() if k in labels],
+                    ["quantity", "value", "meaning"], title=f"{what} at the certificate mu = {_f(cert.gains[0], 9)}:")
     mu, b1, b2 = res.spec_certificate.gains
     print_table(_rows_table(res.rows), HEAD,
                 title=f"inequalities at the spec's gains mu = {_f(mu)}, beta1 = {_f(b1)}, beta2 = {_f(b2)} "
@@ -131,7 +151,12 @@ def _print_constant_gain(spec, res) -> None:
               f"{_f(res.beta_equal_max)} (spec: {_f(b1)}, {_f(b2)}); failing: {fails}")
 
 
-_CERT_SHORT = {"corollary2": "Corollary 2", "direct": "direct"}
+_CERT_SHORT = {"corollary2": "Corollary 2", "direct": "direct", "lmi": "LMI"}
+
+
+def _choices_text(cert) -> str:
+    skip = {"direct": ("split",), "lmi": ()}.get(cert.certifier, ())
+    return ", ".join(f"{k} = {_f(v, 4)}" for k, v in zip(cert.choice_names, cert.choices) if k not in skip)
 
 
 def _standing_text(cert) -> str:
@@ -151,16 +176,117 @@ def _print_admissibility(spec, res) -> None:
           "verdict: the spec's gains are NOT admissible: " + ", ".join(r.name for r in res.rows if not r.holds))
 
 
+def _tau_max(text: str | None, p: int):
+    from ..errors import SpecError
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in str(text).split(",")]
+    except ValueError:
+        raise SpecError(f"expected a number or {p} comma-separated numbers, got {text!r}", key="--tau-max") from None
+    if len(vals) not in (1, p) or not all(math.isfinite(v) and v > 0 for v in vals):
+        raise SpecError(f"expected one positive number or {p} (one per joint), got {text!r}", key="--tau-max")
+    return vals if len(vals) > 1 else vals[0]
+
+
+def _recommend(args, spec) -> int:
+    from ..design.api import proven_bounds
+    from ..errors import SpecError
+    from ..tune.price import recommend
+    from .common import say
+    if not (math.isfinite(args.horizon) and args.horizon > 0):
+        raise SpecError(f"expected a positive horizon, got {args.horizon:g}", key="--horizon")
+    if args.evaluations < 1:
+        raise SpecError(f"expected at least 1 evaluation, got {args.evaluations}", key="--evaluations")
+    kind = spec.controller.kind if spec.controller is not None else None
+    if kind != "constant_gain":
+        gains = {"controller.kind": kind}
+        text = (f"{kind}: the theorem admits every positive gain (elgen design states the conditions); there is no "
+                "certificate to pay for, the recommendation is the spec's own gains")
+        if args.json:
+            print_json({"spec": spec.name, "recommended": {"gains": gains, "standing": "admissible", "price": 1.0},
+                        "note": text})
+        else:
+            print(f"spec {spec.name}: {text}")
+        return 0
+    tau = _tau_max(args.tau_max, spec.dof)
+    if spec.trigger is None or spec.trigger.kind not in ("mixed", "state", "time"):
+        raise SpecError("--recommend certifies the paper's triggers (mixed, state, time); this spec's is "
+                        f"'{spec.trigger.kind if spec.trigger else None}'", key="trigger.kind")
+    bounds = sources = None
+    if not args.no_prove and not spec.mixed:
+        bounds, sources, _ = proven_bounds(spec, args.budget, progress=None if args.json else say)
+    rec = recommend(spec, horizon=args.horizon, tau_max=tau, evaluations=args.evaluations, bounds=bounds,
+                    bound_sources=sources, progress=not args.json)
+    path = str(args.spec)
+    if args.json:
+        print_json(rec.to_dict(path))
+        return 0 if rec.found else 1
+    _print_recommendation(spec, rec, path, mixed_note=spec.mixed and not args.no_prove)
+    return 0 if rec.found else 1
+
+
+def _print_recommendation(spec, rec, path, mixed_note=False) -> None:
+    ref = rec.reference
+    g = ", ".join(f"{k} = {_f(v)}" for k, v in ref.gains.items())
+    print(f"spec {spec.name}: the certified gains of least price (LMI certificate; dopri5 over {rec.horizon:g} s, "
+          f"consensus tolerance {_f(spec.simulation.consensus_tol)}"
+          + (f"; torque budget {', '.join(_f(x) for x in rec.tau_max)}" if rec.tau_max else "") + ")")
+    print(f"  reference, the spec's gains ({g}): {ref.events:.0f} events to consensus, consensus at "
+          f"{_f(ref.consensus_time)} s, peak |tau| {_f(ref.peak)}" + ("" if ref.reached else " (no consensus)"))
+    ok = [c for c in rec.evaluations if c.certified and c.status == "ok" and math.isfinite(c.price)]
+    rows = sorted(ok, key=lambda c: c.price)[:8]
+    print_table([(_f(c.kappa, 4), _f(c.mu, 4), _f(c.mu_factor, 3), _f(c.beta, 4), _f(c.omega_scale, 3), c.gamma,
+                  _f(c.events), _f(c.consensus_time, 5), _f(c.peak, 4), _f(c.price, 3),
+                  "yes" if c.over_budget else "") for c in rows],
+                ["kappa", "mu", "mu/mu_min", "beta", "omega scale", "Gamma", "events", "t_consensus", "peak |tau|",
+                 "F", "over budget"],
+                title=f"best certified points ({len(rec.evaluations)} evaluated, {len(ok)} certified and run to "
+                      f"consensus, {rec.wall_time_s:.0f} s):")
+    for n in rec.notes:
+        print(f"note: {n}")
+    if mixed_note:
+        print("note: a mixed fleet's bounds are not proven here (declared or estimated per group): standing "
+              "conditional")
+    b = rec.best
+    if b is None:
+        close = rec.to_dict(path)["closest"]
+        why = close["why"] if close else "nothing evaluated"
+        print(f"no certified point within the budget: the closest is {close['gains'] if close else '-'} ({why})")
+        return
+    r = b.ratios
+    print(f"recommended ({b.standing}; Gamma {b.gamma}, mu_min = {_f(b.mu_min)} at this scale and offset):")
+    print("  " + ", ".join(f"{k} = {_f(v)}" for k, v in b.gains().items()))
+    print(f"  events to consensus {_f(b.events)} (x{_f(r['events'], 3)}), consensus at {_f(b.consensus_time)} s "
+          f"(x{_f(r['time'], 3)}), peak |tau| {_f(b.peak, 4)} (x{_f(r['torque'], 3)}): price F = {_f(b.price, 3)}")
+    print(f"  binding (beta just past it): {'; '.join(b.binding)}")
+    if b.standing != "proven":
+        print(f"  standing {b.standing}: not proven: {', '.join(rec.unproven)}")
+    print(f"run it:\n  {rec.command(path)}")
+
+
 def run(args) -> int:
     from ..design import ConstantGainDesign, design
     from ..errors import SpecError
     from .common import say
+    if args.recommend:
+        if args.budget is not None and not (0 < args.budget < float("inf")):
+            raise SpecError(f"expected a positive number of seconds, got {args.budget:g}", key="--budget")
+        return _recommend(args, load(args))
+    if args.tau_max is not None or args.no_prove:
+        raise SpecError("--tau-max and --no-prove apply only with --recommend",
+                        key="--tau-max" if args.tau_max is not None else "--no-prove")
     if args.budget is not None and not args.prove:
         raise SpecError("--budget applies only with --prove", key="--budget")
     if args.budget is not None and not (0 < args.budget < float("inf")):
         raise SpecError(f"expected a positive number of seconds, got {args.budget:g}", key="--budget")
+    certifiers = None
+    if args.certifiers is not None:
+        from ..spec.schema import parse_certifiers
+        certifiers = parse_certifiers(args.certifiers, lambda m: SpecError(m, key="--certifiers"))
     spec = load(args)
-    res = design(spec, gamma=args.gamma, prove=args.prove, budget=args.budget, progress=None if args.json else say)
+    res = design(spec, gamma=args.gamma, prove=args.prove, budget=args.budget, progress=None if args.json else say,
+                 certifiers=certifiers)
     if args.json:
         print_json(res.to_dict())
     elif isinstance(res, ConstantGainDesign):

@@ -67,7 +67,7 @@ def run(args) -> int:
     print()
     rows = []
     for r in rep.rows:
-        status = "holds" if r.holds else ("fails (as printed)" if r.informational else "FAILS")
+        status = r.status or ("holds" if r.holds else ("fails (as printed)" if r.informational else "FAILS"))
         rows.append((r.where, r.claim, r.label, status, f"{r.margin:.3g}", _at(r),
                      textwrap.shorten(r.note, 60, placeholder=" ...")))
     print_table(rows, ["where", "claim", "equation", "status", "worst margin", "at", "note"])

@@ -54,7 +54,7 @@ from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_bl
                        structure_prefix, structures_header, work_sizes, write_sources)
 
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_controller.h", "elgen_controller.c")
-ABI_VERSION = 6
+ABI_VERSION = 7
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
 _LOADED: dict[str, ctypes.CDLL] = {}
 

@@ -46,6 +46,7 @@ def _declare(lib) -> None:
                                           ctypes.POINTER(ctypes.c_int)]
     lib.elgen_controller_rate.argtypes = [vp, ctypes.c_double, _dbl_p, _dbl_p, _dbl_p, _dbl_p, _dbl_p, _dbl_p]
     lib.elgen_controller_set_internal.argtypes = [vp, _dbl_p]
+    lib.elgen_controller_set_saturation.argtypes = [vp, _dbl_p]
     lib.elgen_controller_events.argtypes = [vp]
     lib.elgen_controller_events.restype = ctypes.c_longlong
     for name in ("elgen_controller_tau", "elgen_controller_memory", "elgen_controller_internal"):
@@ -57,7 +58,8 @@ def _declare(lib) -> None:
     lib.elgen_controllers_rate.argtypes = [vp, ctypes.c_longlong, ctypes.c_double, _dbl_p, _dbl_p, _dbl_p, _dbl_p,
                                            _ll_p, _ll_p, _dbl_p, _dbl_p, _ll_p]
     for name in ("elgen_controller_init", "elgen_controller_step", "elgen_controller_rate",
-                 "elgen_controller_set_internal", "elgen_controllers_step", "elgen_controllers_rate"):
+                 "elgen_controller_set_internal", "elgen_controller_set_saturation", "elgen_controllers_step",
+                 "elgen_controllers_rate"):
         getattr(lib, name).restype = ctypes.c_int
     lib._elgen_ctrl_declared = True
 
@@ -134,6 +136,14 @@ class Controller:
         if st != 0:
             raise ControllerError(STATUS.get(st, str(st)), "rate", agent=self.agent)
         return out[:sz.nc]
+
+    def set_saturation(self, tau_max) -> None:
+        """Clamp every held input sampled from now on to ±tau_max (ELGEN_P positive numbers); None: off."""
+        arr = None if tau_max is None else _vec(np.broadcast_to(np.asarray(tau_max, float), (self.sizes.p,)),
+                                                self.sizes.p, "tau_max")
+        st = self.lib.elgen_controller_set_saturation(self._ptr, None if arr is None else _p(arr))
+        if st != 0:
+            raise ControllerError(STATUS.get(st, str(st)), "set_saturation", agent=self.agent)
 
     def set_internal(self, xc) -> None:
         if self.sizes.nc == 0:
@@ -212,6 +222,15 @@ class Fleet:
         self._events = (ctypes.c_int * self.n)()
         self._bad = ctypes.c_longlong(-1)
         self._args_graph = (self.indptr.ctypes.data_as(_ll_p), self.indices.ctypes.data_as(_ll_p), _p(self.weights))
+
+    def set_saturation(self, tau_max) -> None:
+        """Clamp every follower's held inputs to ±tau_max ((n, p) or (p,)); None: off."""
+        for i in range(self.n):
+            arr = None if tau_max is None else np.ascontiguousarray(
+                np.broadcast_to(np.asarray(tau_max, float), (self.n, self.p))[i])
+            st = self.lib.elgen_controller_set_saturation(self.controller_ptr(i), None if arr is None else _p(arr))
+            if st != 0:
+                raise ControllerError(STATUS.get(st, str(st)), "set_saturation", agent=i + 1)
 
     def controller_ptr(self, i: int) -> ctypes.c_void_p:
         return ctypes.c_void_p(self._base.value + i * self._stride)

@@ -86,6 +86,22 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     nx_max = ri.x0.shape[1]
     n, p, nc, nm = spec.n, law.p, nx_max - 2 * law.p, law.nm
     fleet = Fleet(b, ri, spec.network.csr(), mode="sampled")
+    saturate = bool(spec.simulation.saturate)
+    tau_max = spec.tau_max if saturate else None
+    if saturate:
+        fleet.set_saturation(tau_max)
+    peak = np.zeros((n, p))
+    sat_on, sat_since, sat_time = np.zeros(n, bool), np.zeros(n), np.zeros(n)
+
+    def held(t, ev_mask):
+        """Peaks of the held inputs and (saturation) the time each follower's input was clamped."""
+        np.maximum(peak, np.abs(fleet.tau), out=peak)
+        if saturate:
+            for i in np.nonzero(ev_mask)[0]:
+                if sat_on[i]:
+                    sat_time[i] += t - sat_since[i]
+                sat_on[i] = bool(np.any(np.abs(fleet.tau[i]) >= tau_max[i]))
+                sat_since[i] = t
     m_change = _m_change(spec, pl, ri.x0[:, :p], ri)
     d = pl.data
     d.qpos[:] = ri.x0[:, :p].reshape(-1)
@@ -123,6 +139,7 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     wall0 = time.perf_counter()
     last_print = wall0
     tau, ev = step_all(0.0)
+    held(0.0, ev)
     for i in np.nonzero(ev)[0].tolist():
         ev_agent.append(i); ev_time.append(0.0); ev_step.append(0)
     record(0.0)
@@ -154,6 +171,7 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
             status, message, status_agent, status_time = "diverged", str(exc), exc.agent, t
             break
         if ev.any():
+            held(t, ev)
             for i in np.nonzero(ev)[0].tolist():
                 ev_agent.append(i); ev_time.append(t); ev_step.append(k)
                 run_len[i] = run_len[i] + 1 if last_step[i] == k - 1 else 0
@@ -199,7 +217,14 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
         "rejected_steps": 0, "output_step": stride * h, "consensus_tol": tol, "rtol": None, "atol": None,
         "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "peak_input": {"max": float(peak.max()), "per_joint": peak.max(axis=0).tolist(),
+                       "per_follower": peak.max(axis=1).tolist()},
     }
+    if saturate:
+        sat_time[sat_on] += t - sat_since[sat_on]
+        summary["saturation"] = {"tau_max": np.asarray(tau_max, float).tolist(), "time_saturated": sat_time.tolist(),
+                                 "time_saturated_total": float(sat_time.sum()),
+                                 "fraction_saturated": float(sat_time.sum() / (n * t)) if t > 0 else 0.0}
     mem_final = fleet.memory() if nm else np.zeros((n, 0))
     return SimResult(layout=dict(b.layout), t=t_buf[:N].copy(), x=x_buf[:N].copy(), tau=tau_buf[:N].copy(),
                      memory=mem_buf[:N].copy(), events_agent=ev_agent_a, events_time=ev_time_a, events_step=ev_step_a,

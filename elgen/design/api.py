@@ -29,9 +29,10 @@ def design(spec: Spec, *, gamma: str | None = None, optimize: bool | None = None
 
     gamma: 'auto' | 'mmatrix' | 'lmi' (constant gain; default [design] gamma or 'auto');
     optimize: optimise the free choices (default [design] optimize or True);
-    rho3: 'sharp' | 'paper' lower bound of V in ‖v‖; bounds: k_m, k_M, k_C, k_g overriding the estimates;
+    rho3: 'schur' (default) | 'sharp' | 'paper' lower bound of V in ‖v‖; bounds: k_m, k_M, k_C, k_g overriding the estimates;
     prove: use bounds proven by elgen.proof within ``budget`` seconds (the certificates can then be
-    'proven' rather than 'conditional'); certifiers: ('corollary2', 'direct') or a subset.
+    'proven' rather than 'conditional'); certifiers: some of ('corollary2', 'direct', 'lmi') (default:
+    [design] certifiers, else all three).
     Raises SpecError (naming the key) for specs the design cannot use.
     """
     if spec.controller is None:
@@ -76,9 +77,8 @@ def _rule_note(spec) -> str | None:
 
 def _design(spec, kind, gamma, optimize, rho3, bounds, sources, proofs, certifiers):
     if kind == "constant_gain":
-        from .constant_gain import CERTIFIERS
         res = design_constant_gain(spec, gamma=gamma, optimize=optimize, rho3=rho3, bounds=bounds,
-                                   bound_sources=sources, certifiers=certifiers or CERTIFIERS)
+                                   bound_sources=sources, certifiers=certifiers)
         if proofs is not None:
             if all(proofs[k].every_q for k in ("k_m", "k_M", "k_C")):
                 res.notes = [n if not n.startswith("the certified set") else

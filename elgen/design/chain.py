@@ -35,6 +35,7 @@ QUANTITIES = (
     ("rho3", "ρ_3", "V >= ρ_3 ‖v‖² (Lemma W_bound on G; used)"),
     ("rho3_paper", "ρ_3 (paper form)", "½γ̲(k_m-δ) − ½μ⁻²γ̄²(k_M+δ)²‖Q⁻¹‖"),
     ("rho3_sharp", "ρ_3 (sharp)", "½γ̲(k_m-δ) − ½μ⁻²γ̲(k_M+δ)²‖Γ^½Q⁻¹Γ^½‖"),
+    ("rho3_schur", "ρ_3 (Schur)", "½γ̲(k_m-δ)(1 − μ⁻²(k_M+δ)‖Γ^½Q⁻¹Γ^½‖): the v-Schur complement of G"),
     ("rho3_u", "ρ_3u", "V >= ρ_3u ‖u‖² (Lemma W_bound on G; used)"),
     ("rho_order", "ρ_1 >= ρ_3 > ρ_2", "the printed ordering (1 = holds); not needed after repair"),
     ("mu4", "μ*_4", "ρ_3 > 0 for μ > μ*_4 (replaces μ*_3)"),
@@ -79,7 +80,7 @@ def vbar(d: dict, mu, x, y):
     return 0.5 * d["lambda_max_Q"] * x**2 + 0.5 * d["gamma_max"] * kMd * y**2 + d["gamma_max"] * kMd * x * y / mu
 
 
-def chain_quantities(d: dict, mu, beta1, beta2, split, theta_x, theta_y, rho3: str = "sharp", *,
+def chain_quantities(d: dict, mu, beta1, beta2, split, theta_x, theta_y, rho3: str = "schur", *,
                      guard: bool = True) -> dict:
     """All quantities of the repaired chain, in the order of QUANTITIES, as SX expressions of SX arguments.
     Numbers come from ``Chain`` (the compiled Functions)."""
@@ -94,10 +95,14 @@ def chain_quantities(d: dict, mu, beta1, beta2, split, theta_x, theta_y, rho3: s
     q["rho2"] = 0.5 * gl * kmd - gl**2 * kmd**2 / (lmin * mu**2)           # ρ_2 with γ̲ factors
     q["rho3_paper"] = 0.5 * gl * kmd - 0.5 * gu**2 * kMd**2 / (lmin * mu**2)  # ρ_3 with γ factors
     q["rho3_sharp"] = 0.5 * gl * kmd - 0.5 * gl * kMd**2 * d["norm_S"] / mu**2
-    q["rho3"] = q["rho3_sharp"] if rho3 == "sharp" else q["rho3_paper"]
+    # v-Schur complement of G: ½X − ½μ⁻²XQ⁻¹X = ½X^½(I − μ⁻²X^½Q⁻¹X^½)X^½, X = Γ_pM, ‖X^½Q⁻¹X^½‖ <= k̄_M‖S‖
+    q["rho3_schur"] = 0.5 * gl * kmd * (1 - kMd * d["norm_S"] / mu**2)
+    q["rho3"] = {"schur": q["rho3_schur"], "sharp": q["rho3_sharp"], "paper": q["rho3_paper"]}[rho3]
     q["rho3_u"] = 0.5 * lmin - 0.5 * gu * kMd / mu**2                       # u-Schur complement of G
     q["rho_order"] = ca.if_else(ca.logic_and(q["rho1"] >= q["rho3"], q["rho3"] > q["rho2"]), 1.0, 0.0)
-    if rho3 == "sharp":
+    if rho3 == "schur":
+        q["mu4"] = ca.sqrt(kMd * d["norm_S"])
+    elif rho3 == "sharp":
         q["mu4"] = ca.sqrt(kMd**2 * d["norm_S"] / kmd)
     else:
         q["mu4"] = ca.sqrt(gu**2 * kMd**2 / (gl * kmd * lmin))
@@ -171,7 +176,7 @@ def row_margins(q: dict, gains: dict, d: dict) -> list:
 class Chain:
     """The chain compiled to CasADi Functions: quantities and row margins of (data, gains, choices)."""
 
-    def __init__(self, rho3: str = "sharp"):
+    def __init__(self, rho3: str = "schur"):
         self.rho3 = rho3
         data = ca.SX.sym("data", len(DATA))
         gains = ca.SX.sym("gains", len(GAINS))

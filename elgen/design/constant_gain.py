@@ -19,13 +19,17 @@ from .chain import DATA, QUANTITIES, ROWS
 from .direct_solve import CHAIN_ROWS, DirectSolver
 from .gamma import LMI_MAX_N, GammaData, gamma_candidates
 from .inputs import DesignInputs, gather_inputs, input_balls, trigger_omega_scale
+from .lmi import MAX_N as LMI_CERT_MAX_N
+from .lmi import initial_inertia_balls, lmi_data
 from .printed import printed_chain
 from .result import Certificate, ConstantGainDesign, InequalityRow
 from .solve import ChainSolver, Search
 
 AT_MU_FACTOR = 1.5       # β bounds at the spec's μ when certifiable, else at 1.5 μ_min
 MAX_DENSE_N = 3000       # Γ, Q⁻¹ and ‖Γ^½Q⁻¹Γ^½‖ are computed with dense n x n matrices
-CERTIFIERS = ("corollary2", "direct")
+CERTIFIERS = ("corollary2", "direct", "lmi")
+CHAIN_CERTIFIERS = ("corollary2", "direct")       # the repaired appendix chain's own arguments
+COMPARE_TOL = 1e-3       # the LMI certificate's μ_min for each Γ candidate: to this, the selected one's to 1e-7
 SAFETY_MARGIN = 1e-6     # certificate points lie this far (relative) inside the bisection boundary
 MARGIN_STEPS = (1e-6, 1e-5, 1e-4, 1e-3)   # ... or the first of these at which the proof succeeds
 BOUND_NAMES = ("k_m", "k_M", "k_C", "k_g")
@@ -50,10 +54,23 @@ def chain_data_balls(spec: Spec, inputs: DesignInputs, g: GammaData) -> dict:
     return d
 
 
-def make_solver(certifier: str, data: dict, rho3: str, balls: dict | None = None) -> ChainSolver:
-    solver = (DirectSolver if certifier == "direct" else ChainSolver)(data, rho3)
+def make_solver(certifier: str, data: dict, rho3: str, balls: dict | None = None, *, lmi=None):
+    """A certifier's solver: the chain's (corollary2, direct) on the data dict, the LMI certificate's on
+    ``lmi`` (an elgen.design.lmi.LMIData)."""
+    if certifier == "lmi":
+        from .lmi import LMISolver
+        solver = LMISolver(lmi)
+    else:
+        solver = (DirectSolver if certifier == "direct" else ChainSolver)(data, rho3)
     solver.balls = balls
     return solver
+
+
+def chain_certificate_data(solver: ChainSolver, gains, choices) -> dict:
+    """The chain's certificate as data: its inputs, gains and free choices (tests/certificate_checker.py)."""
+    d = {k: float(v) for k, v in solver.data_dict.items()}
+    return dict(d, kind=solver.certifier, rho3=solver.rho3, mu=gains[0], beta1=gains[1], beta2=gains[2],
+                split=choices[0], theta_x=choices[1], theta_y=choices[2])
 
 
 def unproven_inputs(inputs: DesignInputs) -> tuple:
@@ -72,6 +89,8 @@ def certificate(solver: ChainSolver, gains, choices, *, margin: float = 0.0, unp
     from ..proof.chain import validated_direct, validated_rows
     gains = tuple(float(x) for x in gains)
     choices = tuple(float(x) for x in choices)
+    if solver.certifier == "lmi":
+        return solver.certificate(gains, choices, margin=margin, unproven=unproven)
     q = solver.quantities(gains, choices)
     balls = getattr(solver, "balls", None) or solver.data_dict
     checked = validated_rows(solver.rho3, balls, gains, choices)
@@ -93,7 +112,7 @@ def certificate(solver: ChainSolver, gains, choices, *, margin: float = 0.0, unp
         rows.insert(len(rows) - 1, InequalityRow(DIRECT_ROW[0], DIRECT_ROW[1], pmin, 0.0, ">", detail, validated=ok))
     return Certificate(gains=gains, choices=choices, quantities=q, rows=rows,
                        certifier="direct" if direct else "corollary2", margin=margin, unproven=unproven,
-                       proof_detail=detail)
+                       proof_detail=detail, data=chain_certificate_data(solver, gains, choices))
 
 
 def _shift(gains, kind: str, m: float) -> tuple:
@@ -123,7 +142,8 @@ def gains_verdict(solvers: dict, gains, *, default_choices, optimize: bool, unpr
     gains = tuple(float(x) for x in gains)
     certs = {}
     for c, solver in solvers.items():
-        ch, _ = solver.best_choices(list(gains), choices=default_choices, optimize=optimize)
+        start = None if c == "lmi" else default_choices
+        ch, _ = solver.best_choices(list(gains), choices=start, optimize=optimize)
         certs[c] = certificate(solver, gains, ch, unproven=unproven)
     holding = [c for c in certs if certs[c].holds]
     names = list(certs)
@@ -143,7 +163,7 @@ def model_rows(inputs: DesignInputs, g: GammaData, balls: dict | None = None) ->
 
 def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool | None = None,
                          rho3: str | None = None, bounds: dict | None = None, bound_sources: dict | None = None,
-                         certifiers=CERTIFIERS) -> ConstantGainDesign:
+                         certifiers=None) -> ConstantGainDesign:
     """``bounds``: k_m, k_M, k_C, k_g overriding the estimates; ``bound_sources``: what each given bound
     is (e.g. 'proven (...)'), for the certificates' standing; ``certifiers``: which to search."""
     opt = spec.design_options
@@ -159,7 +179,12 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     optimize = opt.optimize if optimize is None else optimize
     default_choices = (opt.split, opt.theta_x, opt.theta_y)
     notes = list(inputs.notes)
-    certifiers = tuple(certifiers)
+    certifiers = tuple(certifiers or opt.certifiers)
+    if "lmi" in certifiers and spec.n > LMI_CERT_MAX_N:
+        certifiers = tuple(c for c in certifiers if c != "lmi")
+        notes.append(f"the LMI certificate runs for at most {LMI_CERT_MAX_N} followers (this network has {spec.n}): "
+                     "the chain's certifiers only")
+    initial_set = opt.initial_set
 
     cands = gamma_candidates(spec.network, "auto")
     if method == "lmi" and not any(c.method == "lmi" for c in cands):
@@ -169,8 +194,11 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     results = []
     for g in cands:
         d = chain_data(inputs, g)
-        solvers = {c: make_solver(c, d, rho3) for c in certifiers}
-        found = {c: solvers[c].mu_min(0.0, 0.0, choices=default_choices, optimize=optimize) for c in certifiers}
+        lmi = lmi_data(spec, inputs, g, initial_set) if "lmi" in certifiers else None
+        solvers = {c: make_solver(c, d, rho3, lmi=lmi) for c in certifiers}
+        found = {c: solvers[c].mu_min(0.0, 0.0, choices=None if c == "lmi" else default_choices, optimize=optimize,
+                                      **({"tol": COMPARE_TOL} if c == "lmi" else {}))
+                 for c in certifiers}
         results.append([g, solvers, found])
     pool = [r for r in results if method == "auto" or r[0].method == method]
     best = min(pool, key=lambda r: min(s.value for s in r[2].values()))
@@ -178,9 +206,13 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
                    "gamma_min": g.gamma_min, "norm_S": g.norm_S, "mu_min": min(s.value for s in f.values()),
                    "mu_min_by_certifier": {c: s.value for c, s in f.items()}} for g, _, f in results]
     g, solvers, found = best
+    if "lmi" in found and found["lmi"].found:          # the comparison's value to COMPARE_TOL: now to the end
+        found["lmi"] = solvers["lmi"].mu_min(0.0, 0.0, choices=found["lmi"].choices, optimize=optimize)
     balls = chain_data_balls(spec, inputs, g)
     for s in solvers.values():
         s.balls = balls
+    if "lmi" in solvers and initial_set == "state":
+        solvers["lmi"].M0_balls = initial_inertia_balls(spec)
     mm = [c["mu_min"] for c in comparison if c["method"] == "mmatrix"]
     lm = [c["mu_min"] for c in comparison if c["method"] == "lmi"]
     if mm and lm and math.isfinite(min(lm)) and math.isfinite(mm[0]):
@@ -190,13 +222,14 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     c_mu = min(certifiers, key=lambda c: found[c].value)
     s_mu = found[c_mu]
     mu_cert = margin_certificate(solvers[c_mu], s_mu, "mu", unproven)
-    cor = solvers.get("corollary2", solvers[c_mu])
-    default_mu = cor.mu_min_fixed(0.0, 0.0, default_choices).value
+    cor = solvers.get("corollary2") or make_solver("corollary2", chain_data(inputs, g), rho3)
+    default_mu = cor.mu_min_fixed(0.0, 0.0, default_choices).value          # the paper's own free choices
 
     mu_spec, b1_spec, b2_spec = inputs.mu, inputs.beta1, inputs.beta2
     if b1_spec or b2_spec:                                                      # μ*_6 at the spec's β's
         mu6 = {c: solvers[c].mu_min(b1_spec, b2_spec, choices=found[c].choices if found[c].found
-                                    else default_choices, optimize=optimize) for c in certifiers}
+                                    else (None if c == "lmi" else default_choices), optimize=optimize)
+               for c in certifiers}
     else:
         mu6 = dict(found)
     # the verdict on the spec's gains: each certifier's best free choices, the one that certifies

@@ -49,7 +49,9 @@ class InequalityRow:
 
 
 CERTIFIER_NAMES = {"corollary2": "Corollary 2 (cor:bounded_pd_function_2)",
-                   "direct": "direct criterion (p > 0 on S minus T)"}
+                   "direct": "direct criterion (p > 0 on S minus T)",
+                   "lmi": "LMI certificate (S-procedure on the graph, free V weights)"}
+CHAIN_CHOICES = ("split", "theta_x", "theta_y")
 
 
 @dataclass
@@ -67,6 +69,8 @@ class Certificate:
     margin: float = 0.0
     unproven: tuple = ()
     proof_detail: str = ""
+    choice_names: tuple = CHAIN_CHOICES
+    data: dict | None = None        # the certificate as data: every input and free choice (re-checkable)
 
     @property
     def holds(self) -> bool:
@@ -86,9 +90,10 @@ class Certificate:
 
     def to_dict(self) -> dict:
         mu, b1, b2 = self.gains
-        s, tx, ty = self.choices
-        return {"gains": {"mu": mu, "beta1": b1, "beta2": b2},
-                "choices": {"split": s if self.certifier == "corollary2" else None, "theta_x": tx, "theta_y": ty},
+        choices = dict(zip(self.choice_names, self.choices))
+        if self.certifier == "direct":
+            choices["split"] = None
+        return {"gains": {"mu": mu, "beta1": b1, "beta2": b2}, "choices": choices, "data": self.data,
                 "certifier": self.certifier, "safety_margin": self.margin, "standing": self.standing,
                 "unproven": list(self.unproven), "proof_detail": self.proof_detail,
                 "quantities": dict(self.quantities), "inequalities": [r.to_dict() for r in self.rows],

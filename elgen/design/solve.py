@@ -89,7 +89,7 @@ class ChainSolver:
     certifier = "corollary2"
     balls = None          # the data as validated balls (elgen.proof), for the certificates
 
-    def __init__(self, data: dict, rho3: str = "sharp"):
+    def __init__(self, data: dict, rho3: str = "schur"):
         self.data_dict = dict(data)
         self.data = np.array([float(data[k]) for k in DATA])
         self.rho3 = rho3

@@ -79,7 +79,14 @@ class Network:
             k = int(np.argmax(~np.isfinite(coo.data)))
             raise GraphError("finite", f"entry [{coo.row[k]}][{coo.col[k]}] is {coo.data[k]}; expected a finite number")
         self._Ls = L
+        self.scale = 1.0          # κ of [network] scale: the weights given were multiplied by it
         self._validate()
+
+    def scaled(self, kappa: float) -> "Network":
+        """The same graph with every weight a_ij multiplied by κ > 0 (the theorem holds for any weights)."""
+        out = Network(self._Ls * float(kappa))
+        out.scale = self.scale * float(kappa)
+        return out
 
     # -- construction ------------------------------------------------------------------------
     @classmethod

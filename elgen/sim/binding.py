@@ -37,7 +37,8 @@ class Problem(ctypes.Structure):
                 ("divergence_bound", c_dbl), ("zeno_window", c_dbl), ("zeno_events", c_int),
                 ("zeno_min_interval", c_dbl), ("max_steps", c_int), ("max_events", c_int),
                 ("structure", P_int), ("trigger_period", c_dbl), ("delay_min", c_dbl), ("delay_max", c_dbl),
-                ("loss", c_dbl), ("seed", ctypes.c_ulonglong), ("retry", c_dbl)]
+                ("loss", c_dbl), ("seed", ctypes.c_ulonglong), ("retry", c_dbl),
+                ("tau_max", P_dbl), ("saturate", c_int)]
 
 
 class Result(ctypes.Structure):
@@ -47,7 +48,9 @@ class Result(ctypes.Structure):
                 ("x_final", P_dbl), ("tau_final", P_dbl), ("mem_final", P_dbl),
                 ("steps", c_int), ("rejected", c_int), ("fast_path", c_int), ("t_final", c_dbl), ("status", c_int),
                 ("status_agent", c_int), ("status_time", c_dbl), ("progress_t", c_dbl), ("stop", c_int),
-                ("message", ctypes.c_char * 256)]
+                ("message", ctypes.c_char * 256),
+                ("peak_tau", P_dbl), ("peak_demand", P_dbl), ("saturated_time", P_dbl),
+                ("ev_saturated", ctypes.POINTER(ctypes.c_char))]
 
 
 @dataclass
@@ -77,6 +80,7 @@ class Settings:
     loss: float = 0.0
     seed: int = 0
     retry: float = 0.0                 # dopri5 with loss: a lost update is re-sent after retry (default h)
+    saturate: bool = False             # clamp the held inputs to +-tau_max (needs tau_max, (n, p))
 
     @property
     def link(self) -> bool:
@@ -106,6 +110,10 @@ class RawRun:
     message: str
     wall_time_s: float
     fast_path: bool = False      # the run took the build's fast path (elgen/codegen/specialize.py)
+    peak_tau: np.ndarray | None = None       # (n, p) max |tau_ik| of the held inputs (applied)
+    peak_demand: np.ndarray | None = None    # (n, p) ... as asked for, before saturation
+    saturated_time: np.ndarray | None = None  # (n) time each follower's input was saturated
+    ev_saturated: np.ndarray | None = None   # (E,) bool: the event's hold was clamped
 
 
 def _ptr(a: np.ndarray, kind):
@@ -127,9 +135,10 @@ def _unpack(flat: np.ndarray, widths: np.ndarray, width: int) -> np.ndarray:
 
 
 def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
-        progress: Callable[[float, float], None] | None = None, fleet=None) -> RawRun:
+        progress: Callable[[float, float], None] | None = None, fleet=None, tau_max=None) -> RawRun:
     """Run one simulation in the compiled library ``lib``. ``fleet``: the FleetInputs of a mixed build
-    (x0, par, gains are then its padded rows; the state output comes back padded with NaN)."""
+    (x0, par, gains are then its padded rows; the state output comes back padded with NaN); ``tau_max``:
+    (n, p) bounds of the held inputs, applied when ``s.saturate``."""
     n, p, nx, nm = x0.shape[0], sizes["p"], sizes["nx"], sizes["nm"]
     structure = None
     if fleet is not None:
@@ -156,6 +165,11 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
     ev_delivery = np.empty(s.max_events) if s.link else None
     x_final = np.empty(nx) if fleet is not None else np.empty((n, nx))
     tau_final, mem_final = np.empty((n, p)), np.empty((n, max(nm, 1)))
+    peak_tau, peak_demand, sat_time = np.zeros((n, p)), np.zeros((n, p)), np.zeros(n)
+    ev_sat = np.zeros(s.max_events, dtype=np.uint8) if s.saturate else None
+    tmax = None
+    if s.saturate:
+        tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tau_max, float), (n, p)))
 
     pb = Problem(n=n, p=p, nx=nx, nm=nm, npar=par.size if fleet is not None else par.shape[1],
                  nk=gains.size if fleet is not None else gains.shape[1],
@@ -168,11 +182,15 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  cap_out=cap, divergence_bound=s.divergence_bound, zeno_window=s.zeno_window,
                  zeno_events=s.zeno_events, zeno_min_interval=s.zeno_min_interval, max_steps=s.max_steps,
                  max_events=s.max_events, trigger_period=s.trigger_period, delay_min=s.delay_min,
-                 delay_max=s.delay_max, loss=s.loss, seed=int(s.seed) & 0xFFFFFFFFFFFFFFFF, retry=s.retry)
+                 delay_max=s.delay_max, loss=s.loss, seed=int(s.seed) & 0xFFFFFFFFFFFFFFFF, retry=s.retry,
+                 tau_max=_ptr(tmax, P_dbl) if tmax is not None else None, saturate=int(bool(s.saturate)))
     res = Result(t=_ptr(t_buf, P_dbl), x=_ptr(x_buf, P_dbl), tau=_ptr(tau_buf, P_dbl), mem=_ptr(mem_buf, P_dbl),
                  ev_agent=_ptr(ev_agent, P_int), ev_time=_ptr(ev_time, P_dbl), ev_step=_ptr(ev_step, P_int),
                  ev_delivery=_ptr(ev_delivery, P_dbl) if ev_delivery is not None else None,
-                 x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl))
+                 x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl),
+                 peak_tau=_ptr(peak_tau, P_dbl), peak_demand=_ptr(peak_demand, P_dbl),
+                 saturated_time=_ptr(sat_time, P_dbl),
+                 ev_saturated=ev_sat.ctypes.data_as(ctypes.POINTER(ctypes.c_char)) if ev_sat is not None else None)
     fn = lib.elgen_simulate
     fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result)]
     fn.restype = ctypes.c_int
@@ -216,4 +234,6 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   x_final=x_final, tau_final=tau_final, mem_final=mem_final[:, :nm].copy(), steps=int(res.steps),
                   rejected=int(res.rejected), t_final=float(res.t_final), status=status,
                   status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
-                  wall_time_s=wall, fast_path=bool(res.fast_path))
+                  wall_time_s=wall, fast_path=bool(res.fast_path), peak_tau=peak_tau, peak_demand=peak_demand,
+                  saturated_time=sat_time if s.saturate else None,
+                  ev_saturated=ev_sat[:E].astype(bool) if ev_sat is not None else None)

@@ -65,12 +65,13 @@ class ReferenceRun:
     steps: int
 
 
-def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, record: Callable | None = None
-                 ) -> ReferenceRun:
+def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, record: Callable | None = None,
+                 tau_max: np.ndarray | None = None) -> ReferenceRun:
     """rk4 with inputs held over each step, neighbour sums recomputed at every stage, triggers checked at
     every step's end (event when f_i ≥ 0), t = 0 an event of every agent. Followers of different models
     (``[[followers]]`` groups) are evaluated group by group; controller states of different lengths (the
-    adaptive controller's Θ̂_i) are stored zero-padded to the longest."""
+    adaptive controller's Θ̂_i) are stored zero-padded to the longest. ``tau_max`` ((n, p) or (p,)): every
+    held input clipped to ±tau_max when it is sampled (saturation)."""
     n, p = spec.n, spec.dof
     if model is not None:
         groups = [(slice(0, n), model, np.asarray(spec.agent.param_table, float), spec.group_model(spec.groups[0]).n_theta
@@ -189,7 +190,10 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
             c0[sl, :r] = np.asarray(spec.theta_hat0_of(g), float)
     eta0 = np.asarray(trg.eta0, float).reshape(n, 1) if dynamic else np.zeros((n, 0))
     X = np.hstack([ini.q, ini.dq, c0, eta0]).astype(float)
+    clip = (lambda v: v) if tau_max is None else (lambda v: np.clip(v, -np.asarray(tau_max, float),
+                                                                      np.asarray(tau_max, float)))
     tau, mem = sample(X)
+    tau = clip(tau)
     events = [[0] for _ in range(n)]
     nsteps = int(np.ceil(t_end / h - 1e-9))
     t = 0.0
@@ -206,6 +210,7 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
         fire = f >= 0
         if fire.any():
             tau_new, mem_new = sample(X)
+            tau_new = clip(tau_new)
             tau[fire], mem[fire] = tau_new[fire], mem_new[fire]
             for i in np.nonzero(fire)[0]:
                 events[i].append(k + 1)

@@ -59,6 +59,7 @@ class SimResult:
     folder: Path | None = None
     events_delivery: np.ndarray | None = None   # with a [network.link]: when each event's update took effect
                                                 # (NaN: lost); None without a link
+    events_saturated: np.ndarray | None = None  # with [simulation] saturate: the event's hold was clamped
 
     # -- shapes and views ---------------------------------------------------------------------
     @property
@@ -131,6 +132,23 @@ class SimResult:
         """Per-agent event times, t = 0 (t_0^i) included; ``events[i-1]`` is follower i's."""
         from .metrics import split_events
         return split_events(self.events_agent, self.events_time, self.n)
+
+    def saturated_intervals(self) -> list[tuple[int, float, float]]:
+        """([simulation] saturate) every (agent 0-based, start, end) during which an agent's held input was
+        clamped: from an event whose hold was clamped to that agent's next event (or the end of the run)."""
+        sat = self.events_saturated
+        if sat is None or not np.any(sat):
+            return []
+        out = []
+        t_end = float(self.t[-1]) if len(self.t) else 0.0
+        for i in range(self.n):
+            idx = np.nonzero(self.events_agent == i)[0]
+            idx = idx[np.argsort(self.events_time[idx], kind="stable")]
+            for k, e in enumerate(idx):
+                if sat[e]:
+                    end = float(self.events_time[idx[k + 1]]) if k + 1 < len(idx) else t_end
+                    out.append((i, float(self.events_time[e]), end))
+        return out
 
     def event_steps(self) -> list[np.ndarray]:
         order = np.lexsort((self.events_time, self.events_agent))
@@ -236,6 +254,8 @@ class SimResult:
                "x_final": self.x_final, "tau_final": self.tau_final, "memory_final": self.memory_final}
         if self.events_delivery is not None:
             out["events_delivery"] = self.events_delivery
+        if self.events_saturated is not None:
+            out["events_saturated"] = self.events_saturated
         if self.mu is not None:
             out["mu"] = self.mu
         if self.theta_hat is not None:
@@ -265,15 +285,19 @@ class SimResult:
             np.savez_compressed(tmp / "trajectory.npz", **self.arrays())
             groups = self.layout.get("groups")
             dl = self.events_delivery
+            sat = self.events_saturated
             with open(tmp / "events.csv", "w", newline="") as fh:
                 out = csv.writer(fh, lineterminator="\n")
                 out.writerow(["agent", "time", "step"] + (["group"] if groups else [])
-                             + (["delivered_at", "lost"] if dl is not None else []))
+                             + (["delivered_at", "lost"] if dl is not None else [])
+                             + (["saturated"] if sat is not None else []))
                 for k, (a, t, s) in enumerate(zip(self.events_agent, self.events_time, self.events_step)):
                     row = [int(a) + 1, repr(float(t)), int(s)] + ([groups[int(a)]] if groups else [])
                     if dl is not None:
                         lost = bool(np.isnan(dl[k]))
                         row += ["" if lost else repr(float(dl[k])), int(lost)]
+                    if sat is not None:
+                        row.append(int(bool(sat[k])))
                     out.writerow(row)
             meta = {"layout": self.layout, "spec_data": self.spec_data, "agent_dir": self.agent_dir}
             (tmp / "spec.json").write_text(json.dumps(jsonable(meta), indent=1) + "\n")
@@ -322,7 +346,8 @@ class SimResult:
                    events_step=d["events_step"].astype(np.int64), q0=d["q0"], par=d["par"], gains=d["gains"],
                    csr=(d["indptr"], d["indices"], d["weights"]), x_final=d["x_final"], tau_final=d["tau_final"],
                    memory_final=d["memory_final"], summary=summary, spec_data=meta.get("spec_data"),
-                   agent_dir=meta.get("agent_dir"), folder=folder.resolve(), events_delivery=d.get("events_delivery"))
+                   agent_dir=meta.get("agent_dir"), folder=folder.resolve(), events_delivery=d.get("events_delivery"),
+                   events_saturated=d.get("events_saturated"))
 
     def __repr__(self) -> str:
         s = self.summary

@@ -8,6 +8,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from .._version import __version__
 from ..control import runtime_inputs
 from ..errors import SpecError
@@ -59,7 +61,28 @@ def settings_for(spec, law, method: str | None = None, t_end: float | None = Non
                     divergence_bound=sim.divergence_bound,
                     zeno_window=sim.zeno_window, zeno_events=sim.zeno_events,
                     zeno_min_interval=sim.zeno_min_interval, max_steps=max_steps,
-                    max_events=max(sim.max_events, spec.n + 1))
+                    max_events=max(sim.max_events, spec.n + 1), saturate=bool(sim.saturate))
+
+
+def peak_input(peak_tau) -> dict:
+    """summary.json ``peak_input``: max |τ_ik| over every held input (each hold, not only the samples),
+    overall, per joint and per follower."""
+    pk = np.asarray(peak_tau, float)
+    return {"max": float(pk.max()), "per_joint": pk.max(axis=0).tolist(), "per_follower": pk.max(axis=1).tolist()}
+
+
+def saturation_summary(raw, tau_max) -> dict:
+    """summary.json ``saturation`` ([simulation] saturate = true): the limits, the time each follower's held
+    input was clamped, the events whose hold was clamped, and the largest input asked for."""
+    st = np.asarray(raw.saturated_time, float)
+    evs = raw.ev_saturated if raw.ev_saturated is not None else np.zeros(0, bool)
+    demand = np.asarray(raw.peak_demand, float)
+    return {"tau_max": np.asarray(tau_max, float)[0].tolist() if np.ptp(tau_max, axis=0).max() == 0
+            else np.asarray(tau_max, float).tolist(),
+            "time_saturated": st.tolist(), "time_saturated_total": float(st.sum()),
+            "fraction_saturated": float(st.sum() / (len(st) * raw.t_final)) if raw.t_final > 0 else 0.0,
+            "events_saturated": int(np.count_nonzero(evs)),
+            "peak_demand": {"max": float(demand.max()), "per_joint": demand.max(axis=0).tolist()}}
 
 
 def stderr_progress(t_end: float) -> Callable[[float, float], None]:
@@ -121,7 +144,8 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         sizes = law.sizes()
     lib = b.load()
     show = stderr_progress(s.t_end) if progress is True else (progress or None)
-    raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet)
+    raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet,
+              tau_max=spec.tau_max if s.saturate else None)
     if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= show.after:
         sys.stderr.write("\n")
     p = law.p
@@ -152,6 +176,11 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
     summary["consensus_time"] = tc
     ev_t = raw.ev_time
     summary["events_to_consensus"] = None if tc is None else int(((ev_t > 0) & (ev_t <= tc)).sum())
+    summary["peak_input"] = peak_input(raw.peak_tau)
+    if s.saturate:
+        summary["saturation"] = saturation_summary(raw, spec.tau_max)
+    if spec.network.scale != 1.0:
+        summary["network_scale"] = spec.network.scale
     if s.trigger_period:
         summary["trigger_period"] = s.trigger_period
     if s.link:
@@ -166,7 +195,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         summary["groups"] = [{"group": g.index, "name": g.name, "followers": [g.first + 1, g.first + g.count],
                               "structure": int(spec.structure_of[g.first])} for g in spec.groups]
     return SimResult(layout=layout, t=raw.t, x=raw.x, tau=raw.tau, memory=raw.mem, events_agent=raw.ev_agent,
-                     events_delivery=raw.ev_delivery,
+                     events_delivery=raw.ev_delivery, events_saturated=raw.ev_saturated,
                      events_time=raw.ev_time, events_step=raw.ev_step, q0=ri.q0, par=ri.par, gains=ri.gains,
                      csr=spec.network.csr(), x_final=raw.x_final, tau_final=raw.tau_final,
                      memory_final=raw.mem_final, summary=summary, spec_data=spec.data,

@@ -46,6 +46,7 @@ class AgentSpec:
     range_default: bool = True
     bounds: dict = field(default_factory=dict)   # declared k_m, k_M, k_C, k_g
     description: str = ""
+    tau_max: np.ndarray | None = None            # (p,) torque budget |tau_k| <= tau_max[k], or None
 
     @property
     def dof(self) -> int:
@@ -166,12 +167,26 @@ def parse_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> Agent
 
     range_q, range_dq, range_default = parse_range(t, p)
     bounds = parse_bounds(t)
+    tau_max = parse_tau_max(t, p)
 
     t.finish()
     return AgentSpec(name=name, key=t.key, file=s.file_for(t.key), base_dir=base_dir, coordinates=coords,
                      parameter_names=tuple(pnames), parameter_table=table, inertia=inertia, kinetic=kinetic,
                      gravity=gravity, potential=potential, theta=theta, define=tuple(define), range_q=range_q, range_dq=range_dq,
-                     range_default=range_default, bounds=bounds, description=description)
+                     range_default=range_default, bounds=bounds, description=description, tau_max=tau_max)
+
+
+def parse_tau_max(t: Table, p: int) -> np.ndarray | None:
+    """``tau_max``: the torque budget, a number (every joint) or one positive number per joint."""
+    if not t.has("tau_max"):
+        return None
+    raw = t.raw("tau_max")
+    if isinstance(raw, list):
+        if len(raw) != p:
+            raise t.error("tau_max", f"expected a number or a list of {p} numbers (one per joint), got a list of "
+                                     f"{len(raw)}")
+        return t.vector("tau_max", p, positive=True)
+    return np.full(p, float(t.number("tau_max", positive=True)))
 
 
 def parse_range(t: Table, p: int, default_q: np.ndarray | None = None, default_dq: np.ndarray | None = None):
@@ -239,6 +254,9 @@ def parse_network(t: Table) -> Network:
             net = Network.from_edges(raw, followers)
     except GraphError as exc:
         raise t.error("laplacian" if has_l else "edges", str(exc)) from None
+    scale = t.number("scale", 1.0, positive=True)      # κ: every weight a_ij times κ (a design variable)
+    if scale != 1.0:
+        net = net.scaled(scale)
     t.finish(("followers", "link"))
     return net
 
@@ -477,6 +495,7 @@ class SimulationSpec:
     max_steps: int | None = None          # None: rk4 the steps to t_end, dopri5 10 000 000
     max_events: int = 5_000_000           # size of the event log (all agents, t = 0 included)
     consensus_tol: float = 1e-3           # converged: max ||q_i - q_0|| and max ||dq_i|| below it
+    saturate: bool = False                # clamp the held inputs to +-[agent] tau_max (outside the theorems)
 
 
 def parse_simulation(t: Table | None) -> SimulationSpec:
@@ -500,7 +519,8 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
                          zeno_min_interval=t.number("zeno_min_interval", d.zeno_min_interval, nonnegative=True),
                          max_steps=t.integer("max_steps", None, minimum=1),
                          max_events=t.integer("max_events", d.max_events, minimum=1),
-                         consensus_tol=t.number("consensus_tol", d.consensus_tol, positive=True))
+                         consensus_tol=t.number("consensus_tol", d.consensus_tol, positive=True),
+                         saturate=t.boolean("saturate", d.saturate))
     if out.method == "rk4" and out.step > out.t_end:
         raise t.error("step", f"step {out.step:g} is longer than t_end {out.t_end:g}")
     t.finish()
@@ -510,7 +530,9 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
 # ---------------------------------------------------------------------------------------------
 # gain design options (elgen design; docs/gain-design.md)
 GAMMA_METHODS = ("auto", "mmatrix", "lmi")
-RHO3_MODES = ("sharp", "paper")
+RHO3_MODES = ("schur", "sharp", "paper")
+INITIAL_SETS = ("ball", "state")
+CERTIFIER_KINDS = ("corollary2", "direct", "lmi")
 
 
 @dataclass(frozen=True)
@@ -519,17 +541,32 @@ class DesignOptions:
 
     delta: float | None = None            # margin k_M + delta, k_m - delta (default: 0.01 k_m)
     gamma: str = "auto"                   # Γ: auto | mmatrix | lmi
-    rho3: str = "sharp"                   # lower bound of V in ‖v‖: sharp | paper (with γ factors)
+    rho3: str = "schur"                   # lower bound of V in ‖v‖: schur | sharp | paper (with γ factors)
     split: float = 0.5                    # a* = (1 - split) A1, a1 = split A1 (Corollary 2)
     theta_x: float = 1.0                  # T-corner x_T = theta_x X1 (x_T = X - vartheta0)
     theta_y: float = 1.0                  # T-corner y_T = theta_y Y1 (y_T = Y - varphi0)
     optimize: bool = True                 # optimise the free choices (split, theta_x, theta_y)
+    initial_set: str = "ball"             # the LMI certificate: ball (assm:IC, k_a, k_b) | state (the spec's [initial])
+    certifiers: tuple = CERTIFIER_KINDS   # the arguments of Part 2 searched (docs/gain-design.md)
     k_a: float | None = None              # declared ‖u_i(0)‖ <= k_a / sqrt(n)
     k_b: float | None = None              # declared ‖v_i(0)‖ <= k_b / sqrt(n)
     u_box: np.ndarray | None = None       # (p, 2) box for q_i(0) - q_0
     v_box: np.ndarray | None = None       # (p, 2) box for dq_i(0)
     given: tuple = ()                     # keys present in the spec
     key: str = "design"
+
+
+def parse_certifiers(raw, error) -> tuple:
+    """A list (or comma-separated string) of certifier names, each once; ``error(message)`` builds the error."""
+    items = [x.strip() for x in raw.split(",")] if isinstance(raw, str) else raw
+    if not isinstance(items, list) or not items or not all(isinstance(x, str) for x in items):
+        raise error(f"expected a non-empty list of certifier names ({', '.join(CERTIFIER_KINDS)})")
+    for x in items:
+        if x not in CERTIFIER_KINDS:
+            raise error(f"unknown certifier {x!r}: expected some of {', '.join(CERTIFIER_KINDS)}")
+    if len(set(items)) != len(items):
+        raise error(f"a certifier is listed twice: {items}")
+    return tuple(items)
 
 
 def parse_design(t: Table | None, p: int) -> DesignOptions:
@@ -545,6 +582,9 @@ def parse_design(t: Table | None, p: int) -> DesignOptions:
     kw["theta_x"] = t.number("theta_x", d.theta_x, positive=True)
     kw["theta_y"] = t.number("theta_y", d.theta_y, positive=True)
     kw["optimize"] = t.boolean("optimize", d.optimize)
+    kw["initial_set"] = t.string("initial_set", d.initial_set, choices=INITIAL_SETS)
+    if t.has("certifiers"):
+        kw["certifiers"] = parse_certifiers(t.raw("certifiers"), lambda m: t.error("certifiers", m))
     for name in ("k_a", "k_b"):
         if t.has(name):
             kw[name] = t.number(name, positive=True)

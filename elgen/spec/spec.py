@@ -74,6 +74,10 @@ class Spec:
         self.simulation: SimulationSpec = parse_simulation(top.sub("simulation"))
         self.design_options: DesignOptions = parse_design(top.sub("design"), p)
         top.finish()
+        if self.simulation.saturate and self.tau_max is None:
+            missing = next(g for g in self.groups if g.agent_spec.tau_max is None)
+            raise self.sources.error("simulation.saturate", "saturation needs the torque budget: give tau_max (a "
+                                     f"number or one per joint) in the agent table of {missing.describe()}")
 
         if self.controller is not None and self.controller.kind == "variable_gain":
             from ..network import GraphError
@@ -83,6 +87,17 @@ class Spec:
                 raise self.sources.error("network", f"{exc} (controller.kind = 'variable_gain')") from None
 
     # -- derived objects -----------------------------------------------------------------------
+    @cached_property
+    def tau_max(self) -> np.ndarray | None:
+        """(n, p) torque budget of every follower (its agent's tau_max), None unless every group gives one."""
+        rows = []
+        for g in self.groups:
+            tm = getattr(g.agent_spec, "tau_max", None)
+            if tm is None:
+                return None
+            rows.append(np.tile(np.asarray(tm, float), (g.count, 1)))
+        return np.vstack(rows)
+
     # -- follower groups -------------------------------------------------------------------------
     @property
     def mixed(self) -> bool:

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..urdf import PARAMS, SerialChain, UrdfError, extract_chain, parse_urdf
 from .loader import COMMAND_LINE
-from .schema import _IDENT, RESERVED, parse_bounds, parse_range
+from .schema import _IDENT, RESERVED, parse_bounds, parse_range, parse_tau_max
 from .table import Table
 
 DEFAULT_GRAVITY = 9.81
@@ -41,6 +41,7 @@ class UrdfAgentSpec:
     bounds: dict = field(default_factory=dict)
     description: str = ""
     armature: np.ndarray | None = None   # (dof,) reflected rotor inertias, or None (no such parameters)
+    tau_max: np.ndarray | None = None    # (dof,) torque budget, or None
 
     @property
     def dof(self) -> int:
@@ -116,6 +117,7 @@ def parse_urdf_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> 
     range_q, range_dq, range_default = parse_range(t, p, lim_q, lim_dq)
     from_limits = range_default and complete
     bounds = parse_bounds(t)
+    tau_max = parse_tau_max(t, p)
     armature = None
     if t.has("armature"):
         raw = t.raw("armature")
@@ -137,4 +139,4 @@ def parse_urdf_agent(t: Table, n_followers: int, base_dir: Path = Path(".")) -> 
                          gravity=float(gravity), coordinates=coords, parameter_names=pnames,
                          parameter_table=np.tile(values, (n_followers, 1)), range_q=range_q,
                          range_dq=range_dq, range_default=range_default and not from_limits, bounds=bounds,
-                         description=description, armature=armature)
+                         description=description, armature=armature, tau_max=tau_max)

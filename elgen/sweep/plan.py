@@ -354,7 +354,10 @@ def build_plan(spec: Spec, vary: Sequence[str] = (), samples: int = 0, seed: int
                     values[r.key if isinstance(drawn, float) else f"{r.key} (norm)"] = _summary_value(drawn)
                 if graph is not None:
                     edges = random_digraph(spec.network.n, graph, rng)
-                    overrides["network"] = {"edges": edges, "followers": spec.network.n}
+                    net = {"edges": edges, "followers": spec.network.n}
+                    if spec.network.scale != 1.0:
+                        net["scale"] = spec.network.scale
+                    overrides = {"network": net, **overrides}      # first: a varied network.scale applies on top
                     values["graph_edges"] = len(edges)
                 values["sample"] = k
             plan.points.append(Sample(index=index, overrides=overrides, values=values))

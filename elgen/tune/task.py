@@ -13,16 +13,13 @@ EXTRA_COLUMNS = ("peak_input",)     # the consensus time is a sweep column alrea
 def measure(result, spec) -> dict:
     """``consensus_time``: the first sample time after which max‖q_i − q_0‖ and max‖q̇_i‖ both stay below
     the spec's ``simulation.consensus_tol`` until the end of the run (None: the run ends outside);
-    ``peak_input``: the largest ‖τ_i‖ of any follower over the sampled held inputs and the final one."""
+    ``peak_input``: the largest |τ_ik| of any follower and joint over every held input (summary.json's
+    peak_input, each hold and not only the samples)."""
     from ..report.consensus import consensus_time
     tol = float(spec.simulation.consensus_tol)
     tc = consensus_time(result.t, result.q, result.dq, result.q0, tol) if result.status == "ok" else None
-    peak = None
-    if result.tau.size or result.tau_final.size:
-        norms = [np.linalg.norm(result.tau, axis=-1).ravel(), np.linalg.norm(result.tau_final, axis=-1).ravel()]
-        allv = np.concatenate(norms)
-        if allv.size and np.isfinite(allv).all():
-            peak = float(allv.max())
+    pk = (result.summary.get("peak_input") or {}).get("max")
+    peak = float(pk) if pk is not None and np.isfinite(pk) else None
     return {"consensus_time": tc, "peak_input": peak}
 
 

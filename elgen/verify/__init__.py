@@ -59,6 +59,24 @@ def inapplicable(spec: Spec) -> str | None:
     return "; ".join(why) or None
 
 
+def _outside_saturation(run, samples):
+    """The samples outside the intervals in which some follower's input was saturated (the closed loop
+    there is not the theorem's), and a note saying what was left out ('' when nothing was)."""
+    iv = run.saturated_intervals() if hasattr(run, "saturated_intervals") else []
+    if not iv:
+        return samples, ""
+    from .trajectory import Samples
+    t = samples.t
+    inside = np.zeros(len(t), bool)
+    for _, a, b in iv:
+        inside |= (t >= a) & (t < b)
+    total = sum(b - a for _, a, b in iv)
+    keep = ~inside
+    note = (f"outside the theorem: {len(iv)} saturated holds ({total:.4g} agent-seconds); the {int(inside.sum())} "
+            f"samples in them are not checked, the integral claims not at all")
+    return Samples(t=t[keep], X=samples.X[keep], W=samples.W[keep], events=samples.events), note
+
+
 def _resolve(target, overrides, method, t_end):
     """(spec for the claims, SimResult or None, run folder or None)."""
     from ..sim import SimResult, simulate
@@ -106,7 +124,14 @@ def verify(target: Any, *, overrides: Mapping | Iterable[str] | None = None, sea
                                    True, f"not checked: {why_not}"))
     if run is not None:
         samples = stack_run(setup, run)
-        checks = check_along(setup, samples)
+        along, sat_note = _outside_saturation(run, samples)
+        if sat_note:
+            report.rows.append(Row("saturation", "the held inputs were saturated ([simulation] saturate)",
+                                   "assm:no_saturation", "trajectory", True, float("nan"), None, True, sat_note,
+                                   status="outside the theorem"))
+        checks = check_along(setup, along) if len(along.t) else []
+        if sat_note:
+            checks = [c for c in checks if c.claim.kind != "integral"]      # an integral needs every sample
         for c in checks:
             if not applies(c.claim):
                 if c.claim.name not in {cl.name for cl in setup.claims}:
@@ -116,8 +141,8 @@ def verify(target: Any, *, overrides: Mapping | Iterable[str] | None = None, sea
             report.rows.append(Row(c.claim.name, c.claim.title, c.claim.label, "trajectory", c.holds, c.worst,
                                    c.at_time, c.claim.informational, c.note))
         if plots is not None:
-            V, Vdot = vdot_series(setup, samples)
-            report.plots = plot_checks(checks, V, Vdot, samples.t, f"{spec.name}: {setup.loop.kind}, "
+            V, Vdot = vdot_series(setup, along)
+            report.plots = plot_checks(checks, V, Vdot, along.t, f"{spec.name}: {setup.loop.kind}, "
                                        f"{setup.loop.trigger} trigger", Path(plots))
     if search:
         use_traj = samples is not None and box in ("auto", "trajectory")

@@ -19,6 +19,7 @@ class Row:
     at: dict | float | None    # time along the trajectory, or the state found in state space
     informational: bool = False
     note: str = ""
+    status: str | None = None  # shown instead of holds / FAILS (e.g. "outside the theorem")
 
 
 @dataclass

@@ -44,7 +44,7 @@ typedef struct {
   elgen_work_fn rhs_work, hold_work, trigger_work, ctrl_rate_work;
 } elgen_structure;
 
-#define ELGEN_ABI_VERSION 6
+#define ELGEN_ABI_VERSION 7
 
 /* methods */
 #define ELGEN_RK4 0
@@ -110,6 +110,11 @@ typedef struct {
   unsigned long long seed;
   double retry;              /* dopri5 with loss: a lost update is re-sent (its trigger checked again) no
                                 earlier than retry after the loss (rk4: at the next step) */
+  /* torque saturation: saturate = 1 clamps every held input to |tau_ik| <= tau_max[i*p + k] when it is
+     sampled at an event (the controller's output; the paper's theorems assume no saturation); 0 (with
+     tau_max NULL): none, the arithmetic of earlier ABI versions */
+  const double* tau_max;     /* (n, p) */
+  elgen_int saturate;
 } elgen_problem;
 
 typedef struct {
@@ -140,6 +145,13 @@ typedef struct {
   volatile double progress_t;   /* current time, readable while running */
   volatile elgen_int stop;      /* set to 1 by the caller to stop        */
   char message[256];
+  /* optional (NULL: not kept): max |tau_ik| over every held input, as applied (peak_tau) and as the
+     controller asked before saturation (peak_demand), (n, p); the time each follower's held input was
+     saturated, (n); and per logged event whether its hold was clamped (max_events entries) */
+  double* peak_tau;
+  double* peak_demand;
+  double* saturated_time;
+  char* ev_saturated;
 } elgen_result;
 
 int elgen_abi_version(void);

@@ -145,6 +145,8 @@ int elgen_controller_step(elgen_controller* c, double t, const double* q, const 
     ctrl_hold(c, x, sq, sv, tau_new, mem_new);
     if (!ctrl_finite(tau_new, CP) || (ELGEN_NM > 0 && !ctrl_finite(mem_new, ELGEN_NM)))
       return c->status = ELGEN_CTRL_NAN;
+    if (c->saturate)
+      for (int j = 0; j < CP; ++j) tau_new[j] = fmin(fmax(tau_new[j], -c->tau_max[j]), c->tau_max[j]);
   }
   if (CNC > 0 && c->mode == ELGEN_CTRL_SAMPLED) {
     ctrl_rate(c, x, sq, sv, fire ? tau_new : c->tau, fire ? mem_new : c->mem, t, r_new);   /* r at t, next interval */
@@ -181,6 +183,17 @@ int elgen_controller_rate(elgen_controller* c, double t, const double* q, const 
   ctrl_pack(c, x, q, dq, xc);
   ctrl_rate(c, x, sq, sv, c->tau, c->mem, t, xc_dot);
   return ctrl_finite(xc_dot, CNC) ? ELGEN_CTRL_OK : ELGEN_CTRL_NAN;
+}
+
+int elgen_controller_set_saturation(elgen_controller* c, const double* tau_max) {
+  if (!c) return ELGEN_CTRL_BAD_ARG;
+  if (c->magic != CTRL_MAGIC) return ELGEN_CTRL_UNINIT;
+  if (!tau_max) { c->saturate = 0; return ELGEN_CTRL_OK; }
+  for (int j = 0; j < CP; ++j)
+    if (!(tau_max[j] > 0.0) || !isfinite(tau_max[j])) return ELGEN_CTRL_BAD_ARG;
+  memcpy(c->tau_max, tau_max, sizeof(double) * CP);
+  c->saturate = 1;
+  return ELGEN_CTRL_OK;
 }
 
 int elgen_controller_set_internal(elgen_controller* c, const double* xc) {

@@ -87,6 +87,8 @@ typedef struct {
   int started;                        /* 1 after the first step                    */
   int magic;                          /* set by elgen_controller_init              */
   int status;                         /* status of the last call                   */
+  int saturate;                       /* clamp the held input to +-tau_max         */
+  double tau_max[ELGEN_P];            /* (elgen_controller_set_saturation)         */
   /* CasADi work arrays of the agent functions (scratch) */
   const double* arg[ELGEN_CTRL_SZ_ARG];
   double* res[ELGEN_CTRL_SZ_RES];
@@ -116,6 +118,11 @@ int elgen_controller_step(elgen_controller* c, double t, const double* q, const 
    enter only a dynamic or custom trigger's own state η, the last internal state). */
 int elgen_controller_rate(elgen_controller* c, double t, const double* q, const double* dq, const double* xc,
                           const double* sq, const double* sv, double* xc_dot);
+
+/* Saturation: every held input sampled from now on is clamped to |tau_k| <= tau_max[k] (ELGEN_P entries,
+   each > 0, else ELGEN_CTRL_BAD_ARG); NULL turns it off. Off after elgen_controller_init. The paper's
+   theorems assume no saturation. */
+int elgen_controller_set_saturation(elgen_controller* c, const double* tau_max);
 
 /* Replace the internal states (e.g. integrated by the caller); NOT_FINITE leaves them unchanged. */
 int elgen_controller_set_internal(elgen_controller* c, const double* xc);

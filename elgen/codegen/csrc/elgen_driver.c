@@ -118,6 +118,8 @@ typedef struct {
   double *lo_theta, *lo_f, *hi_theta, *hi_f; /* (n) dopri5 brackets */
   char *fire;                       /* (n) */
   elgen_int *ev_count;              /* (n) events per agent, t = 0 included */
+  char *sat;                        /* (n) the held input of agent i is saturated (pb->saturate) */
+  double *sat_since;                /* (n) since when */
   double t;                         /* rk4: current time */
   /* the link (elgen_problem delay_*, loss): updates in flight per agent */
   int link;                         /* delay or loss configured */
@@ -199,6 +201,30 @@ static void call_hold(ws_t* ws, const double* x, const double* sq, const double*
   ws->arg[3] = ws->pb->par + PO(i); ws->arg[4] = ws->pb->gains + KO(i);
   ws->resp[0] = ws->tau + i * P; ws->resp[1] = ws->mem + i * NM;
   FN(i, hold)(ws->arg, ws->resp, ws->iw, ws->w, 0);
+}
+
+/* after agent i's hold at t: saturation (clamp to +-tau_max), the time saturated, the peaks of the input */
+static void post_hold(ws_t* ws, elgen_int i, double t) {
+  const elgen_problem* pb = ws->pb;
+  elgen_result* res = ws->res;
+  double* tau = ws->tau + i * P;
+  if (pb->saturate) {
+    const double* lim = pb->tau_max + i * P;
+    int clamped = 0;
+    if (res->peak_demand)
+      for (int k = 0; k < P; ++k) res->peak_demand[i * P + k] = fmax(res->peak_demand[i * P + k], fabs(tau[k]));
+    for (int k = 0; k < P; ++k) {
+      if (tau[k] > lim[k]) { tau[k] = lim[k]; clamped = 1; }
+      else if (tau[k] < -lim[k]) { tau[k] = -lim[k]; clamped = 1; }
+    }
+    if (ws->sat[i] && res->saturated_time) res->saturated_time[i] += t - ws->sat_since[i];
+    ws->sat[i] = (char)clamped;
+    ws->sat_since[i] = t;
+  } else if (res->peak_demand) {
+    for (int k = 0; k < P; ++k) res->peak_demand[i * P + k] = fmax(res->peak_demand[i * P + k], fabs(tau[k]));
+  }
+  if (res->peak_tau)
+    for (int k = 0; k < P; ++k) res->peak_tau[i * P + k] = fmax(res->peak_tau[i * P + k], fabs(tau[k]));
 }
 
 static double trigger_general(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i, double t) {
@@ -321,6 +347,7 @@ static void log_event(ws_t* ws, elgen_int i, double t, elgen_int step, double de
     res->ev_agent[res->n_events] = i;
     res->ev_time[res->n_events] = t;
     res->ev_step[res->n_events] = step;
+    if (res->ev_saturated) res->ev_saturated[res->n_events] = ws->sat[i];
     res->n_events++;
   }
   if (t > 0.0) {
@@ -372,6 +399,9 @@ static void finish(ws_t* ws, double t, const double* X) {
   memcpy(res->x_final, X, sizeof(double) * ws->len);
   memcpy(res->tau_final, ws->tau, sizeof(double) * n * P);
   if (NM) memcpy(res->mem_final, ws->mem, sizeof(double) * n * NM);
+  if (res->saturated_time)
+    for (elgen_int i = 0; i < n; ++i)
+      if (ws->sat[i]) { res->saturated_time[i] += t - ws->sat_since[i]; ws->sat_since[i] = t; }
   res->t_final = t;
   res->progress_t = t;
   if (res->n_out == 0 || res->t[res->n_out - 1] != t) record(ws, t, X);
@@ -464,6 +494,7 @@ static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_i
     if (d > 0.0) {                                               /* the memory now, the input at t + d */
       memcpy(ws->tau_tmp, ws->tau + i * P, sizeof(double) * P);
       call_hold(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i);
+      post_hold(ws, i, t);
       if (!push_update(ws, i, t + d, ++ws->seq[i], ws->tau + i * P)) {
         set_status(ws, ELGEN_NO_MEMORY, i, t, "out of memory for the updates in flight");
         return;
@@ -474,6 +505,7 @@ static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_i
     }
   }
   call_hold(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i);
+  post_hold(ws, i, t);
   ws->applied_seq[i] = ++ws->seq[i];
   log_event(ws, i, t, step, t);
 }
@@ -914,6 +946,15 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
     res->status = ELGEN_BAD_INPUT;
     return ELGEN_BAD_INPUT;
   }
+  if (pb->saturate) {
+    int bad = pb->tau_max == NULL;
+    for (elgen_int k = 0; !bad && k < pb->n * P; ++k) bad = !(pb->tau_max[k] > 0.0);
+    if (bad) {
+      snprintf(res->message, sizeof res->message, "saturate = 1 needs tau_max (n x p entries, each > 0)");
+      res->status = ELGEN_BAD_INPUT;
+      return ELGEN_BAD_INPUT;
+    }
+  }
   if (!(pb->trigger_period >= 0.0) || !(pb->delay_min >= 0.0) || !(pb->delay_max >= pb->delay_min) ||
       !(pb->loss >= 0.0 && pb->loss < 1.0) || !isfinite(pb->delay_max) || !isfinite(pb->trigger_period) ||
       (pb->method == ELGEN_DOPRI5 && pb->loss > 0.0 && !(pb->retry > 0.0))) {
@@ -942,7 +983,7 @@ static void ws_free(ws_t* ws) {
   for (k = 0; k < 5; ++k) free(ws->R[k]);
   free(ws->tau); free(ws->mem); free(ws->sq); free(ws->sv); free(ws->last_event); free(ws->bucket);
   free(ws->bucket_count); free(ws->last_step); free(ws->run_len); free(ws->first_bracket); free(ws->lo_theta);
-  free(ws->lo_f); free(ws->hi_theta); free(ws->hi_f); free(ws->fire); free(ws->ev_count);
+  free(ws->lo_f); free(ws->hi_theta); free(ws->hi_f); free(ws->fire); free(ws->ev_count); free(ws->sat); free(ws->sat_since);
   free(ws->xoff); free(ws->poff); free(ws->koff);
   if (ws->pend_t)
     for (elgen_int i = 0; i < ws->n; ++i) { free(ws->pend_t[i]); free(ws->pend_tau[i]); free(ws->pend_seq[i]); }
@@ -1064,6 +1105,8 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   ws->hi_f = (double*)calloc((size_t)n, sizeof(double));
   ws->fire = (char*)calloc((size_t)n, 1);
   ws->ev_count = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
+  ws->sat = (char*)calloc((size_t)n, 1);
+  ws->sat_since = (double*)calloc((size_t)n, sizeof(double));
   ws->seq = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws->applied_seq = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws->tau_tmp = (double*)calloc((size_t)P, sizeof(double));
@@ -1090,7 +1133,7 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   ok = ok && ws->arg && ws->resp && ws->iw && ws->w && ws->X && ws->Xn && ws->Xs && ws->tau && ws->mem && ws->sq &&
        ws->sv && ws->last_event && ws->bucket && ws->bucket_count && ws->last_step && ws->run_len &&
        ws->first_bracket && ws->lo_theta && ws->lo_f && ws->hi_theta && ws->hi_f && ws->fire && ws->ev_count &&
-       ws->seq && ws->applied_seq && ws->tau_tmp;
+       ws->seq && ws->applied_seq && ws->tau_tmp && ws->sat && ws->sat_since;
   if (!ok) {
     snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
     res->status = ELGEN_NO_MEMORY;
@@ -1161,15 +1204,21 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   return 1;
 }
 
-static void reset_result(elgen_result* res) {
+static void reset_result(elgen_result* res, elgen_int n) {
   res->n_out = 0; res->n_events = 0; res->steps = 0; res->rejected = 0; res->n_lost = 0;
   res->status = ELGEN_OK; res->status_agent = -1; res->status_time = 0.0; res->message[0] = 0;
   res->t_final = 0.0; res->progress_t = 0.0; res->fast_path = 0;
+  for (elgen_int k = 0; k < n * P; ++k) {
+    if (res->peak_tau) res->peak_tau[k] = 0.0;
+    if (res->peak_demand) res->peak_demand[k] = 0.0;
+  }
+  if (res->saturated_time)
+    for (elgen_int i = 0; i < n; ++i) res->saturated_time[i] = 0.0;
 }
 
 int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
   ws_t ws;
-  reset_result(res);
+  reset_result(res, pb->n);
   if (check_problem(pb, res) != ELGEN_OK) return (int)res->status;
   if (ws_alloc(&ws, pb, res)) {
     if (pb->method == ELGEN_RK4) run_rk4(&ws); else run_dopri5(&ws);
@@ -1197,7 +1246,7 @@ elgen_stepper* elgen_stepper_new(const elgen_problem* pb, int* status, char* mes
     s->pb = *pb;
     s->pb.cap_out = s->pb.cap_out < 2 ? 2 : s->pb.cap_out;   /* no output buffers are used */
     if (!(s->pb.out_dt > 0.0)) s->pb.out_dt = s->pb.h;
-    reset_result(&s->res);
+    reset_result(&s->res, 0);
     if (s->pb.method != ELGEN_RK4) {
       snprintf(s->res.message, sizeof s->res.message, "elgen_stepper runs rk4 only");
       s->res.status = ELGEN_BAD_INPUT;
