@@ -30,24 +30,23 @@ def _design_json(overrides: dict) -> subprocess.Popen:
 
 
 def test_certified_only_and_the_standing_equals_elgen_design_json(client, tmp_path):
+    """--certified-only draws inside the certified set (elgen.tune.shaped): every proposal is simulated and
+    certified, none rejected; each point's standing is `elgen design --json`'s."""
     res = elgen.tune(SIM2, vary=BOX, horizon=5.0, samples=6, batch=3, seed=0, certified_only=True, out=tmp_path,
                      client=client, plots=False)
     pts = res.points
     simulated = pts[pts["status"] != "not_certified"]
-    rejected = pts[pts["status"] == "not_certified"]
-    assert len(simulated) == 6 and simulated["certified"].all()
+    assert len(simulated) == 6 == len(pts) and simulated["certified"].all()      # no rejection
     assert (simulated["standing"] == "conditional").all()          # k_m, k_M, k_C, k_g are estimates
     assert set(simulated["certifier"]) <= {"corollary2", "direct", "lmi"}
-    assert len(rejected) >= 1 and (~rejected["certified"].astype(bool)).all()
-    assert (rejected["ids"].fillna("") == "").all()                # proposals that were not simulated
     ran = pd.concat([pd.read_csv(f) for f in sorted((tmp_path / "batches").glob("b*/results.csv"))])
     assert sorted(ran["candidate"]) == sorted(simulated["candidate"])
-
+    ctx = elgen.design(elgen.load_spec(SIM2))
+    assert (simulated["controller.mu"] >= ctx.certifiers["lmi"]["mu_min"]).all()  # mapped above the certified μ_min
     assert res.summary["this_run"]["designs"] == 1          # one context, made at the first proposal
-    # sampled points, one of each kind, none the first proposal, against the command line
+    # sampled points against the command line
     keys = [b.split("=")[0] for b in BOX]
-    later = pts[pts["candidate"] > 0]
-    picks = [later[later["certified"].astype(bool)].iloc[0], later[~later["certified"].astype(bool)].iloc[0]]
+    picks = [pts[pts["candidate"] > 0].iloc[0]]
     procs = [_design_json({k: float(p[k]) for k in keys}) for p in picks]
     for p, proc in zip(picks, procs):
         out, err = proc.communicate(timeout=600)

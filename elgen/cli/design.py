@@ -216,8 +216,16 @@ def _recommend(args, spec) -> int:
     bounds = sources = None
     if not args.no_prove and not spec.mixed:
         bounds, sources, _ = proven_bounds(spec, args.budget, progress=None if args.json else say)
+    certifier = "lmi"
+    if args.certifiers is not None:
+        from ..spec.schema import parse_certifiers
+        names = parse_certifiers(args.certifiers, lambda m: SpecError(m, key="--certifiers"))
+        if len(names) != 1:
+            raise SpecError("--recommend searches with one certifier: give one of corollary2, direct, lmi",
+                            key="--certifiers")
+        certifier = names[0]
     rec = recommend(spec, horizon=args.horizon, tau_max=tau, evaluations=args.evaluations, bounds=bounds,
-                    bound_sources=sources, progress=not args.json)
+                    bound_sources=sources, progress=not args.json, certifier=certifier)
     path = str(args.spec)
     if args.json:
         print_json(rec.to_dict(path))
@@ -229,7 +237,9 @@ def _recommend(args, spec) -> int:
 def _print_recommendation(spec, rec, path, mixed_note=False) -> None:
     ref = rec.reference
     g = ", ".join(f"{k} = {_f(v)}" for k, v in ref.gains.items())
-    print(f"spec {spec.name}: the certified gains of least price (LMI certificate; dopri5 over {rec.horizon:g} s, "
+    from ..design.result import CERTIFIER_NAMES
+    print(f"spec {spec.name}: the certified gains of least price ({CERTIFIER_NAMES[rec.certifier]}; dopri5 over "
+          f"{rec.horizon:g} s, "
           f"consensus tolerance {_f(spec.simulation.consensus_tol)}"
           + (f"; torque budget {', '.join(_f(x) for x in rec.tau_max)}" if rec.tau_max else "") + ")")
     print(f"  reference, the spec's gains ({g}): {ref.events:.0f} events to consensus, consensus at "

@@ -54,12 +54,12 @@ def chain_data_balls(spec: Spec, inputs: DesignInputs, g: GammaData) -> dict:
     return d
 
 
-def make_solver(certifier: str, data: dict, rho3: str, balls: dict | None = None, *, lmi=None):
+def make_solver(certifier: str, data: dict, rho3: str, balls: dict | None = None, *, lmi=None, weights="free"):
     """A certifier's solver: the chain's (corollary2, direct) on the data dict, the LMI certificate's on
     ``lmi`` (an elgen.design.lmi.LMIData)."""
     if certifier == "lmi":
         from .lmi import LMISolver
-        solver = LMISolver(lmi)
+        solver = LMISolver(lmi, weights)
     else:
         solver = (DirectSolver if certifier == "direct" else ChainSolver)(data, rho3)
     solver.balls = balls
@@ -195,7 +195,7 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
     for g in cands:
         d = chain_data(inputs, g)
         lmi = lmi_data(spec, inputs, g, initial_set) if "lmi" in certifiers else None
-        solvers = {c: make_solver(c, d, rho3, lmi=lmi) for c in certifiers}
+        solvers = {c: make_solver(c, d, rho3, lmi=lmi, weights=opt.lmi_weights) for c in certifiers}
         found = {c: solvers[c].mu_min(0.0, 0.0, choices=None if c == "lmi" else default_choices, optimize=optimize,
                                       **({"tol": COMPARE_TOL} if c == "lmi" else {}))
                  for c in certifiers}

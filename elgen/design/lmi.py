@@ -353,9 +353,10 @@ class LMISolver:
     balls = None          # k_a, k_b, ‖S‖ as validated balls (elgen.design.inputs.input_balls, proof.network)
     M0_balls = None       # M_i(q_i(0)) as balls for the initial-state certificate
 
-    def __init__(self, data: LMIData):
+    def __init__(self, data: LMIData, weights: str = "free"):
         self.d = data
         self._sdp = _SDP(data)
+        self.paper_weights = weights == "paper"      # θ = c = 1: the paper's V, only the S-procedure is new
 
     # -- one point ------------------------------------------------------------------------------
     def point(self, gains, choices) -> LMIPoint:
@@ -417,9 +418,8 @@ class LMISolver:
     def _offsets(self) -> bool:
         return bool(np.any(self.d.omega0 > 0))
 
-    @staticmethod
-    def _choices(z) -> tuple:
-        theta = math.exp(min(z[0], 0.0))
+    def _choices(self, z) -> tuple:
+        theta = 1.0 if self.paper_weights else math.exp(min(z[0], 0.0))
         phi = 1.0 / (1.0 + math.exp(-z[1]))
         return (theta, default_c(theta), phi, math.expm1(max(z[2], 0.0)))
 
@@ -476,7 +476,7 @@ class LMISolver:
                 phis, levels = (0.95,), (0.0, 30.0, 300.0)
             else:
                 phis, levels = (0.9, 0.99), (0.0, 10.0, 100.0, 1000.0)
-            for th in THETA_COARSE:
+            for th in ((1.0,) if self.paper_weights else THETA_COARSE):
                 for phi in phis:
                     for lev in levels:
                         ch = (th, default_c(th), phi, lev)
@@ -486,7 +486,9 @@ class LMISolver:
             return self._choices(z0), m0
         if evals <= 0:
             return self._choices(z0), m0
-        steps = [0.35, 1.0, 1.0] if self._offsets() else [0.35, 0.0, 0.0]
+        steps = [0.0 if self.paper_weights else 0.35] + ([1.0, 1.0] if self._offsets() else [0.0, 0.0])
+        if max(steps) == 0.0:
+            return self._choices(z0), m0
         z, m = self._local(gains, z0, m0, steps, evals)
         return self._choices(z), m
 
@@ -550,6 +552,19 @@ class LMISolver:
         ch, _ = self.best_choices(mk(hi), choices=ch, optimize=optimize)
         val, ch = self._boundary(mk, prev, hi, ch, True, True, tol)
         return Search(float(val), mk(float(val)), tuple(ch), True, "bisection")
+
+    def beta_ray_max(self, mu: float, direction, *, cap: float) -> float:
+        """The largest certified ρ <= cap with (β1, β2) = ρ·direction at μ (0 when β = 0 is not certified)."""
+        d1, d2 = (float(x) for x in direction)
+        mk = lambda r: (mu, r * d1, r * d2)
+        ch, m = self.best_choices(mk(0.0))
+        if not m > T_MIN:
+            return 0.0
+        ch2, m2 = self.best_choices(mk(cap), choices=ch, evals=LOCAL_EVALS_BOUNDARY)
+        if m2 > T_MIN:
+            return float(cap)
+        val, _ = self._boundary(mk, 0.0, cap, ch, False, False, tol=1e-4)
+        return float(val)
 
     # -- β ----------------------------------------------------------------------------------------
     @staticmethod

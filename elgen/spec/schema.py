@@ -548,6 +548,7 @@ class DesignOptions:
     optimize: bool = True                 # optimise the free choices (split, theta_x, theta_y)
     initial_set: str = "ball"             # the LMI certificate: ball (assm:IC, k_a, k_b) | state (the spec's [initial])
     certifiers: tuple = CERTIFIER_KINDS   # the arguments of Part 2 searched (docs/gain-design.md)
+    lmi_weights: str = "free"             # the LMI certificate's V: free (θ, c searched) | paper (θ = c = 1)
     k_a: float | None = None              # declared ‖u_i(0)‖ <= k_a / sqrt(n)
     k_b: float | None = None              # declared ‖v_i(0)‖ <= k_b / sqrt(n)
     u_box: np.ndarray | None = None       # (p, 2) box for q_i(0) - q_0
@@ -583,6 +584,7 @@ def parse_design(t: Table | None, p: int) -> DesignOptions:
     kw["theta_y"] = t.number("theta_y", d.theta_y, positive=True)
     kw["optimize"] = t.boolean("optimize", d.optimize)
     kw["initial_set"] = t.string("initial_set", d.initial_set, choices=INITIAL_SETS)
+    kw["lmi_weights"] = t.string("lmi_weights", d.lmi_weights, choices=("free", "paper"))
     if t.has("certifiers"):
         kw["certifiers"] = parse_certifiers(t.raw("certifiers"), lambda m: t.error("certifiers", m))
     for name in ("k_a", "k_b"):

@@ -106,7 +106,7 @@ class CertifiedSearch:
     """The design context (bounds, Γ candidates), one LMI solver per (κ, a, Γ), and the evaluations."""
 
     def __init__(self, spec: Spec, *, horizon: float, tau_max=None, bounds: dict | None = None,
-                 bound_sources: dict | None = None, say=None):
+                 bound_sources: dict | None = None, say=None, certifier: str = "lmi"):
         from ..codegen import codegen
         from ..design.inputs import gather_inputs, trigger_omega_scale
         self.spec = spec.with_overrides({"network.scale": 1.0}) if spec.network.scale != 1.0 else spec
@@ -114,6 +114,7 @@ class CertifiedSearch:
         self.horizon = float(horizon)
         self.tau_max = None if tau_max is None else np.broadcast_to(np.asarray(tau_max, float), (spec.dof,))
         self.say = say or (lambda m: None)
+        self.certifier = certifier
         self.inputs = gather_inputs(self.spec, bounds)
         if bound_sources:
             self.inputs.sources.update({k: v for k, v in bound_sources.items() if k in self.inputs.sources})
@@ -133,7 +134,7 @@ class CertifiedSearch:
     def _context(self, kappa: float, a: float, gamma: str):
         key = (round(math.log(kappa), 9), round(math.log(a), 9) if a > 0 else None, gamma)
         if key not in self._solvers:
-            from ..design.constant_gain import chain_data_balls, make_solver
+            from ..design.constant_gain import chain_data, chain_data_balls, make_solver
             from ..design.gamma import gamma_data, gamma_lmi
             from ..design.lmi import lmi_data
             over = {"network.scale": kappa}
@@ -146,8 +147,15 @@ class CertifiedSearch:
                 self._solvers[key] = None
                 return None
             g = gamma_data(net, choice, None if gamma == "mmatrix" else 0.0)
-            solver = make_solver("lmi", {}, "schur", lmi=lmi_data(spec, self.inputs, g, "ball"))
-            solver.balls = chain_data_balls(spec, self.inputs, g)
+            inputs = self.inputs
+            if self.offset:                             # ω̄(0) of the chain's data: (Σ a_i)^½
+                import dataclasses
+                inputs = dataclasses.replace(inputs, omega_bar0=math.sqrt(spec.n * a))
+            opt = spec.design_options
+            solver = make_solver(self.certifier, chain_data(inputs, g), opt.rho3,
+                                 lmi=lmi_data(spec, inputs, g, "ball") if self.certifier == "lmi" else None,
+                                 weights=opt.lmi_weights)
+            solver.balls = chain_data_balls(spec, inputs, g)
             self._solvers[key] = solver
         return self._solvers[key]
 
@@ -160,7 +168,7 @@ class CertifiedSearch:
                 s = self._context(kappa, a, gm)
                 if s is None:
                     continue
-                r = s.mu_min(0.0, 0.0, tol=1e-4)
+                r = s.mu_min(0.0, 0.0, tol=1e-4) if self.certifier == "lmi" else s.mu_min(0.0, 0.0)
                 if r.found and r.value < best[0]:
                     best = (r.value, gm)
             self._mu_min[key] = best
@@ -185,14 +193,15 @@ class CertifiedSearch:
             beta, choices = 0.0, None
         c.beta = float(beta)
         gains = (c.mu, c.beta, c.beta)
+        from ..design.constant_gain import certificate
         ch, m = solver.best_choices(gains, choices=choices)
-        cert = solver.certificate(gains, ch, margin=BETA_INSIDE, unproven=self.unproven)
+        cert = certificate(solver, gains, ch, margin=BETA_INSIDE, unproven=self.unproven)
         c.certificate = cert
         c.certified = cert.holds
         c.standing = cert.standing
         c.failing = cert.failing
         if self.state_terms and c.certified:
-            past = solver.certificate((c.mu, beta * (1 + 3 * BETA_INSIDE), beta * (1 + 3 * BETA_INSIDE)), ch)
+            past = certificate(solver, (c.mu, beta * (1 + 3 * BETA_INSIDE), beta * (1 + 3 * BETA_INSIDE)), ch)
             c.binding = past.failing or ["(beta's search bound)"]
         if not c.certified:
             c.status = "not certified"
@@ -237,6 +246,7 @@ class Recommendation:
     unproven: tuple
     wall_time_s: float
     notes: list = field(default_factory=list)
+    certifier: str = "lmi"
 
     @property
     def found(self) -> bool:
@@ -251,7 +261,7 @@ class Recommendation:
         b = self.best
         rec = None
         if b is not None:
-            rec = {"gains": b.gains(), "standing": b.standing, "certifier": "lmi",
+            rec = {"gains": b.gains(), "standing": b.standing, "certifier": self.certifier,
                    "events_to_consensus": b.events, "consensus_time": b.consensus_time, "peak_input": b.peak,
                    "peak_input_per_joint": b.peak_per_joint, "price": b.price, "ratios": b.ratios,
                    "binding": b.binding, "mu_min": b.mu_min, "gamma": b.gamma, "command": self.command(spec_path),
@@ -282,14 +292,14 @@ def _closest(evals: list) -> dict | None:
 
 
 def recommend(spec: Spec, *, horizon: float = 150.0, tau_max=None, evaluations: int = 40, bounds=None,
-              bound_sources=None, progress: bool = False) -> Recommendation:
+              bound_sources=None, progress: bool = False, certifier: str = "lmi") -> Recommendation:
     """The certified point of least price (module docstring)."""
     t0 = time.perf_counter()
     say = (lambda m: print(f"elgen: {m}", file=sys.stderr, flush=True)) if progress else (lambda m: None)
     if tau_max is None and spec.tau_max is not None:
         tau_max = spec.tau_max.max(axis=0)
     search = CertifiedSearch(spec, horizon=horizon, tau_max=tau_max, bounds=bounds, bound_sources=bound_sources,
-                             say=say)
+                             say=say, certifier=certifier)
     say(f"recommend: the spec's own gains over {horizon:g} s (dopri5) as the reference")
     ref = reference_run(search.spec.with_overrides({"network.scale": search.kappa0}), horizon, search.build)
     notes = []
@@ -356,4 +366,5 @@ def recommend(spec: Spec, *, horizon: float = 150.0, tau_max=None, evaluations: 
     return Recommendation(spec=spec.name, reference=ref, best=chosen, evaluations=search.evaluations,
                           horizon=float(horizon), tau_max=None if tau_max is None else
                           np.broadcast_to(np.asarray(tau_max, float), (spec.dof,)).tolist(),
-                          unproven=search.unproven, wall_time_s=time.perf_counter() - t0, notes=notes)
+                          unproven=search.unproven, wall_time_s=time.perf_counter() - t0, notes=notes,
+                          certifier=certifier)

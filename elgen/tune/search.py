@@ -33,6 +33,7 @@ from ..sweep.task import spec_payload
 from . import sampler as opt
 from .quantities import QUANTITIES, Constraint, Quantity, Robust
 from .space import SearchSpace, spec_values
+from .shaped import Shaper
 from .standing import NOT_COMPUTED, Standing, StandingOracle, combine
 
 CLI = "command line"
@@ -265,6 +266,7 @@ def run_search(spec: Spec, config: TuneConfig, out: Path, *, scheduler: str | No
         if own is not None:
             study.enqueue_trial(own)
         oracle = StandingOracle() if config.standing else None
+        shaper = Shaper(oracle, config.space) if (config.certified_only and oracle is not None) else None
         keys = config.space.keys
         if progress:
             from tqdm import tqdm
@@ -283,6 +285,11 @@ def run_search(spec: Spec, config: TuneConfig, out: Path, *, scheduler: str | No
                 trial = opt.ask(study, dists)
                 outcome.proposals += 1
                 params = {k: float(trial.params[k]) for k in keys}
+                if shaper is not None and not (trial.number == 0 and own is not None):
+                    try:                           # into the certified set (elgen.tune.shaped)
+                        params = shaper(spec, params)
+                    except SpecError:
+                        pass
                 try:
                     st = standing_of(params)
                 except SpecError as exc:      # the combination of values is not a valid spec

@@ -21,6 +21,7 @@ from ..sweep.plan import is_structural, lookup
 CLI = "command line"
 VARY_FORMAT = "KEY=LO:HI (uniform) or KEY=LO:HI:log (log-uniform), e.g. controller.mu=1:100"
 TABLES = ("controller", "trigger")
+OTHER_TUNABLE = ("network.scale",)      # the graph's weight scale κ: a design variable too
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
@@ -120,6 +121,8 @@ def _table_parts(key: str) -> list[str] | None:
 def not_tunable_reason(spec: Spec, key: str) -> str | None:
     """Why ``key`` is not a tunable gain or trigger parameter of ``spec`` (None: it is). Whether the key
     exists at all for the spec's controller and trigger kinds is left to the spec's own validation."""
+    if key in OTHER_TUNABLE:
+        return None
     parts = _table_parts(key)
     if parts is None:
         return ("not tunable: elgen tune varies the gains and trigger parameters of the spec's controller and "
@@ -170,6 +173,8 @@ def spec_values(spec: Spec, space: SearchSpace) -> dict | None:
     out = {}
     for p in space.parameters:
         value, found = lookup(spec.data, p.key)
+        if not found and p.key == "network.scale":
+            value, found = 1.0, True                        # the default scale
         if not found:
             return None
         flat = value if isinstance(value, list) else [value]
