@@ -153,15 +153,19 @@ def test_network_fmu_rebuilt_from_sources_by_fmpy_gives_the_same_results(fmus, t
 
 
 def test_controller_fmu_non_finite_input_is_an_error_and_tau_stays_held(fmus):
+    """A NaN input is refused where it is set (the value is not stored, the instance stays usable): the held
+    input is unchanged and the next step runs from the last finite measurement."""
     md, vr, (s,) = _slaves(fmus["sim3_adaptive", "controller"], 1)
     ins = {k: vr[k] for k in ("q[1]", "q[2]", "dq[1]", "dq[2]", "sq[1]", "sq[2]", "sv[1]", "sv[2]")}
     s.setReal(list(ins.values()), [0.6, 0.5, 0.8, 0.2, 0.3, -0.2, 0.5, 0.1])
     tau0 = s.getReal([vr["tau[1]"], vr["tau[2]"]])
     s.doStep(0.0, 5e-5)
-    s.setReal([vr["q[2]"]], [float("nan")])
+    tau1 = s.getReal([vr["tau[1]"], vr["tau[2]"]])
     with pytest.raises(FMICallException):
-        s.getReal([vr["tau[1]"], vr["tau[2]"]])
-    assert s.getReal([vr["tau[1]"], vr["tau[2]"]]) == tau0      # the held input, unchanged
+        s.setReal([vr["q[2]"]], [float("nan")])
+    assert s.getReal([vr["q[2]"]]) == [0.5]                     # not stored
+    assert s.getReal([vr["tau[1]"], vr["tau[2]"]]) == tau1 and tau1 == tau0   # the held input, unchanged
+    s.doStep(5e-5, 5e-5)                                         # still usable
     s.freeInstance()
 
 

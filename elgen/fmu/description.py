@@ -1,4 +1,5 @@
-"""modelDescription.xml (FMI 2.0 Co-Simulation) and elgen_fmu_config.h of an elgen FMU, from its FmuLayout."""
+"""modelDescription.xml of an FMI 2.0 elgen FMU (Co-Simulation, or the network's Model Exchange form), from its
+FmuLayout."""
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -22,24 +23,43 @@ SEMANTICS = {
         "The whole event-triggered closed loop of an elgen spec (leader and followers, elgen's plant and "
         "controllers), stepped by elgen's compiled rk4 driver at the spec's step h; a communication step must be "
         "a multiple of h. Outputs q, dq, tau per follower and coordinate and the events per follower so far "
-        "(t = 0 included) at the current time."),
+        "(t = 0 included) at the current time. max_internal_steps bounds the rk4 steps of one communication step "
+        "(a longer step is an error before anything is computed)."),
+    "network_me": (
+        "The whole event-triggered closed loop of an elgen spec as a Model Exchange model: the master integrates "
+        "the continuous states (every follower's q_i, dq_i, then mu_i or theta_hat_i, then a dynamic trigger's "
+        "eta_i) with its own solver; the held inputs tau_i and the trigger memories are discrete states. Event "
+        "indicator i is follower i's trigger function f_i(t, x) with its held memory: f_i < 0 between its "
+        "events, an event where it reaches 0 from below. At an event instant every follower with f_i >= 0 "
+        "samples and holds its input and memory (the states do not jump); t = start time is an event of every "
+        "follower. With the periodic rule there are no event indicators and a time event at every multiple of "
+        "the period. elgen's Zeno guards and divergence bound stop the run with an error."),
 }
+
+
+def _semantics(lay: FmuLayout) -> str:
+    return SEMANTICS["network_me" if lay.interface == "me" else lay.kind]
 
 
 def model_description(lay: FmuLayout, *, model_name: str, model_identifier: str, guid: str, description: str,
                       step: float, stop: float | None) -> str:
+    me = lay.interface == "me"
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": model_name, "guid": guid,
-        "description": f"{description} {SEMANTICS[lay.kind]}".strip(),
+        "description": f"{description} {_semantics(lay)}".strip(),
         "generationTool": f"elgen {__version__}", "variableNamingConvention": "structured",
-        "numberOfEventIndicators": "0"})
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model_identifier, "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false",
-        "providesDirectionalDerivative": "false"})
-    ET.SubElement(ET.SubElement(cs, "SourceFiles"), "File", {"name": UNITY_SOURCE})
+        "numberOfEventIndicators": str(lay.n_indicators if me else 0)})
+    common = {"modelIdentifier": model_identifier, "canBeInstantiatedOnlyOncePerProcess": "false",
+              "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "true",
+              "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"}
+    if me:
+        iface = ET.SubElement(root, "ModelExchange", {**common, "completedIntegratorStepNotNeeded": "false"})
+    else:
+        iface = ET.SubElement(root, "CoSimulation", {
+            "modelIdentifier": model_identifier, "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+            **{k: v for k, v in common.items() if k != "modelIdentifier"}})
+    ET.SubElement(ET.SubElement(iface, "SourceFiles"), "File", {"name": UNITY_SOURCE})
     cats = ET.SubElement(root, "LogCategories")
     for name, what in (("logEvents", "events of the followers"), ("logStatusError", "errors"),
                        ("logAll", "everything")):
@@ -49,8 +69,8 @@ def model_description(lay: FmuLayout, *, model_name: str, model_identifier: str,
         exp["stopTime"] = repr(float(stop))
     ET.SubElement(root, "DefaultExperiment", exp)
     mv = ET.SubElement(root, "ModelVariables")
-    index = {}
-    for pos, v in enumerate(lay.variables, start=1):
+    index = {v.name: pos for pos, v in enumerate(lay.variables, start=1)}
+    for v in lay.variables:
         attrs = {"name": v.name, "valueReference": str(v.vr), "causality": v.causality, "variability": v.variability}
         if v.description:
             attrs["description"] = v.description
@@ -60,81 +80,30 @@ def model_description(lay: FmuLayout, *, model_name: str, model_identifier: str,
         child = {}
         if v.start is not None:
             child["start"] = repr(float(v.start)) if v.type == "Real" else str(int(v.start))
+        if v.derivative is not None:
+            child["derivative"] = str(index[v.derivative])
         ET.SubElement(sv, v.type, child)
-        index[v.name] = pos
     ms = ET.SubElement(root, "ModelStructure")
     outs = [(pos, v) for pos, v in enumerate(lay.variables, start=1) if v.causality == "output"]
     inputs = " ".join(str(pos) for pos, v in enumerate(lay.variables, start=1) if v.causality == "input")
     o = ET.SubElement(ms, "Outputs")
-    for pos, _ in outs:
-        ET.SubElement(o, "Unknown", {"index": str(pos), "dependencies": inputs})     # direct feedthrough
+    for pos, v in outs:
+        if not me:
+            ET.SubElement(o, "Unknown", {"index": str(pos), "dependencies": inputs})     # direct feedthrough
+        elif v.variability == "discrete":
+            ET.SubElement(o, "Unknown", {"index": str(pos), "dependencies": ""})         # held: no continuous knowns
+        else:
+            ET.SubElement(o, "Unknown", {"index": str(pos)})                             # a state
+    initial = [pos for pos, _ in outs]
+    if me:
+        d = ET.SubElement(ms, "Derivatives")
+        ders = [(pos, v) for pos, v in enumerate(lay.variables, start=1) if v.derivative is not None]
+        for pos, _ in ders:                                   # in the order of the continuous states
+            ET.SubElement(d, "Unknown", {"index": str(pos)})
+        initial += [pos for pos, _ in ders] + [index[v.derivative] for _, v in ders
+                                               if lay.variables[index[v.derivative] - 1].causality == "local"]
     iu = ET.SubElement(ms, "InitialUnknowns")
-    for pos, _ in outs:
+    for pos in sorted(set(initial)):
         ET.SubElement(iu, "Unknown", {"index": str(pos)})
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def _c_int_table(name: str, rows: list[list[int]], width: int) -> str:
-    w = max(width, 1)
-    body = ",\n  ".join("{" + ", ".join(str(v) for v in (r if r else [-1])) + "}" if width else "{-1}" for r in rows)
-    return f"static const int {name}[{len(rows)}][{w}] = {{\n  {body}\n}};\n"
-
-
-def config_header(lay: FmuLayout, *, model_name: str, guid: str, spec, csr) -> str:
-    reals = lay.by_type("Real")
-    caus = {"parameter": 0, "input": 1, "output": 2}
-    lines = [
-        "/* elgen FMU configuration (generated by elgen %s for spec '%s'): variables by value reference, the */"
-        % (__version__, spec.name),
-        "/* packing of the runtime vectors, the network and the run settings. Included by elgen_fmi2.c.      */",
-        "#ifndef ELGEN_FMU_CONFIG_H", "#define ELGEN_FMU_CONFIG_H", '#include "elgen.h"', "",
-        "#define ELGEN_FMU_CONTROLLER 1", "#define ELGEN_FMU_NETWORK 2",
-        f"#define ELGEN_FMU_KIND {'ELGEN_FMU_CONTROLLER' if lay.kind == 'controller' else 'ELGEN_FMU_NETWORK'}",
-        f'#define ELGEN_FMU_GUID "{guid}"', f'#define ELGEN_FMU_MODEL "{model_name}"',
-        f"#define ELGEN_FMU_NR {len(reals)}", f"#define ELGEN_FMU_NI {len(lay.by_type('Integer'))}",
-        f"#define ELGEN_FMU_NB {len(lay.by_type('Boolean'))}", f"#define ELGEN_FMU_N {spec.n if lay.kind == 'network' else 1}",
-        f"#define ELGEN_FMU_H {spec.simulation.step!r}",
-        f"#define ELGEN_FMU_DIVERGENCE_BOUND {spec.simulation.divergence_bound!r}",
-        f"#define ELGEN_FMU_ZENO_WINDOW {spec.simulation.zeno_window!r}",
-        f"#define ELGEN_FMU_ZENO_EVENTS {int(spec.simulation.zeno_events)}",
-        f"#define ELGEN_FMU_ZENO_MIN_INTERVAL {spec.simulation.zeno_min_interval!r}",
-        f"#define ELGEN_FMU_TRIGGER_PERIOD {float(spec.trigger.period or 0.0)!r}",
-        f"#define ELGEN_FMU_DELAY_MIN {float(spec.link.delay_min if spec.link else 0.0)!r}",
-        f"#define ELGEN_FMU_DELAY_MAX {float(spec.link.delay_max if spec.link else 0.0)!r}",
-        f"#define ELGEN_FMU_LOSS {float(spec.link.loss if spec.link else 0.0)!r}",
-        f"#define ELGEN_FMU_SEED {int(spec.link.seed if spec.link else 0)}ULL",
-    ]
-    for key, vr in sorted(lay.offsets.items()):
-        lines.append(f"#define ELGEN_FMU_{key} {vr}")
-    ad = lay.adaptive
-    lines.append(f"#define ELGEN_FMU_ADAPTIVE {1 if ad else 0}")
-    n_ag = len(lay.par_vr)
-    ints = lambda name, vals: f"static const int {name}[{n_ag}] = {{{', '.join(str(int(v)) for v in vals)}}};"
-    if ad:
-        lines += [f"#define ELGEN_FMU_R {max(ad['r'])}", f"#define ELGEN_FMU_K_OFFSET {ad['K']}",
-                  f"#define ELGEN_FMU_LAMBDA_OFFSET {ad['Lambda']}",
-                  ints("elgen_fmu_r", ad["r"]), ints("elgen_fmu_lambda_inv_offset", ad["Lambda_inv"]),
-                  ints("elgen_fmu_lmin_offset", ad["lambda_min_K"])]
-    lines.append(ints("elgen_fmu_structure", lay.structure))
-    lines.append(f"static const long long elgen_fmu_structure_ll[{n_ag}] = {{{', '.join(str(v) for v in lay.structure)}}};")
-    lines.append("")
-    starts = ", ".join(repr(float(v.start)) if v.start is not None else "0.0" for v in reals) or "0.0"
-    lines.append(f"static const double elgen_fmu_real_start[{max(len(reals), 1)}] = {{{starts}}};")
-    cz = ", ".join(str(caus[v.causality]) for v in reals) or "0"
-    lines.append(f"static const int elgen_fmu_real_causality[{max(len(reals), 1)}] = {{{cz}}};")
-    width = lambda rows: max((len(r) for r in rows), default=0)
-    lines.append(_c_int_table("elgen_fmu_par_vr", lay.par_vr, width(lay.par_vr)))
-    lines.append(_c_int_table("elgen_fmu_k_vr", lay.k_vr, width(lay.k_vr)))
-    lines.append(_c_int_table("elgen_fmu_xc_vr", lay.xc_vr, width(lay.xc_vr)))
-    lines += [f"#define ELGEN_FMU_PAR_W {max(width(lay.par_vr), 1)}", f"#define ELGEN_FMU_K_W {max(width(lay.k_vr), 1)}",
-              f"#define ELGEN_FMU_XC_W {max(width(lay.xc_vr), 1)}"]
-    if lay.kind == "network":
-        indptr, indices, weights = csr
-        lines.append("static const long long elgen_fmu_indptr[%d] = {%s};" % (len(indptr), ", ".join(map(str, indptr))))
-        lines.append("static const long long elgen_fmu_indices[%d] = {%s};"
-                     % (max(len(indices), 1), ", ".join(map(str, indices)) or "0"))
-        lines.append("static const double elgen_fmu_weights[%d] = {%s};"
-                     % (max(len(weights), 1), ", ".join(repr(float(w)) for w in weights) or "0.0"))
-    lines += ["", "#endif", ""]
-    return "\n".join(lines)

@@ -1,9 +1,12 @@
-"""``elgen.fmu(spec, kind=...)``: an FMI 2.0 Co-Simulation FMU of a spec's controller or closed loop.
+"""``elgen.export_fmu(spec, kind=...)``: an FMU of a spec's controller or closed loop: FMI 2.0 Co-Simulation
+(the default), the network's FMI 2.0 Model Exchange form (``interface="me"``), or FMI 3.0 Co-Simulation
+(``fmi_version=3``).
 
 The FMU holds ``modelDescription.xml``, ``sources/`` (everything needed to build it: the generated agent
-code, elgen's driver and controller API, the FMI layer, FMPy's copy of the FMI 2.0 headers and one unity
-file listed in the model description), ``binaries/linux64/<modelIdentifier>.so`` compiled from those
-sources with elgen's compiler settings, and ``documentation/index.html``. Written atomically.
+code, elgen's driver and controller API, the model and the FMI layer, FMPy's copy of the FMI headers and one
+unity file, listed in the model description or, FMI 3.0, in ``sources/buildDescription.xml``),
+``binaries/<platform>/<modelIdentifier>.so`` compiled from those sources with elgen's compiler settings, and
+``documentation/index.html``. Written atomically.
 """
 from __future__ import annotations
 
@@ -26,12 +29,23 @@ from ..codegen.build import CSRC_FILES, safe_name
 from ..codegen.compiler import find_compiler
 from ..codegen.generate import AGENT_SOURCE, MODEL_SOURCE
 from ..errors import BuildError, SpecError
-from .description import SEMANTICS, UNITY_SOURCE, config_header, model_description
+from .config import config_header
+from .description import SEMANTICS, UNITY_SOURCE, model_description
 from .variables import build_layout
 
 KINDS = ("controller", "network")
-FMU_CSRC = ("elgen_fmi2.c", "elgen_fmu_pack.c", "elgen_fmu_controller.c", "elgen_fmu_network.c")
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+INTERFACES = ("cs", "me")
+FMI_VERSIONS = (2, 3)
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+COMMON_CSRC = ("elgen_fmu_model.h", "elgen_fmu_pack.c", "elgen_fmu_values.c", "elgen_fmu_state.c")
+
+
+def fmu_sources(kind: str, interface: str, fmi_version: int) -> tuple[str, ...]:
+    """The FMU layer's files of this FMU, in the unity file's order: the shared ones, the model, the layer."""
+    model = ("elgen_fmu_controller.c",) if kind == "controller" else (
+        ("elgen_fmu_network.c", "elgen_fmu_network_me.c") if interface == "me" else ("elgen_fmu_network.c",))
+    return COMMON_CSRC + model + (f"elgen_fmi{fmi_version}.c",)
 
 
 @dataclass
@@ -42,23 +56,28 @@ class FmuFile:
     guid: str
     agent: int | None
     n_variables: int
+    interface: str = "cs"
+    fmi_version: int = 2
 
 
-def platform_folder() -> str:
+def platform_folder(fmi_version: int = 2) -> str:
     machine = platform.machine().lower()
     if platform.system() != "Linux" or machine not in ("x86_64", "amd64", "aarch64"):
         raise BuildError(f"elgen builds FMU binaries for Linux only (this is {platform.system()} {machine})")
-    return "linux64" if machine in ("x86_64", "amd64") else "linux-aarch64"
+    x86 = machine in ("x86_64", "amd64")
+    if fmi_version == 3:
+        return "x86_64-linux" if x86 else "aarch64-linux"
+    return "linux64" if x86 else "linux-aarch64"
 
 
-def fmi_headers_dir() -> Path:
-    """FMPy's copy of the FMI 2.0 headers."""
+def fmi_headers_dir(fmi_version: int = 2) -> Path:
+    """FMPy's copy of the FMI headers of that version."""
     try:
         import fmpy
     except ImportError:
-        raise BuildError("elgen fmu needs FMPy for the FMI 2.0 headers: pip install fmpy") from None
+        raise BuildError(f"elgen fmu needs FMPy for the FMI {fmi_version}.0 headers: pip install fmpy") from None
     d = Path(fmpy.__file__).parent / "c-code"
-    missing = [h for h in FMI_HEADERS if not (d / h).is_file()]
+    missing = [h for h in FMI_HEADERS[fmi_version] if not (d / h).is_file()]
     if missing:
         raise BuildError(f"FMPy's FMI headers {', '.join(missing)} are missing in {d}")
     return d
@@ -79,31 +98,63 @@ def _communication_step(spec, kind: str) -> float:
     return round(ratio) * h
 
 
-def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.PathLike | None = None,
-               codegen_dir=None, build=None, say=None) -> FmuFile:
-    """Write the FMU; ``out`` defaults to ``<build folder>/fmu/<spec>_<kind>[_agent<i>].fmu``."""
+def check_options(spec, kind: str, interface: str, fmi_version: int) -> None:
+    """The combinations elgen builds; a SpecError naming the option (the command line's exit 2) otherwise."""
     if kind not in KINDS:
         raise SpecError(f"unknown FMU kind {kind!r}: expected controller or network", key="--kind")
+    if interface not in INTERFACES:
+        raise SpecError(f"unknown FMU interface {interface!r}: expected cs (Co-Simulation) or me (Model Exchange)",
+                        key="--interface")
+    if fmi_version not in FMI_VERSIONS:
+        raise SpecError(f"unknown FMI version {fmi_version!r}: expected 2 or 3", key="--fmi-version")
+    if interface == "me" and kind != "network":
+        raise SpecError("--interface me is the closed loop's Model Exchange form: use it with --kind network (the "
+                        "controller FMU is a sampled controller, a Co-Simulation FMU)", key="--interface")
+    if interface == "me" and fmi_version != 2:
+        raise SpecError("--interface me is built for FMI 2.0: use --fmi-version 2 (FMI 3.0 is Co-Simulation here)",
+                        key="--fmi-version")
+    if interface == "me" and spec.link is not None:
+        raise SpecError("the Model Exchange FMU has no delaying or lossy link (its updates would wait for a step of "
+                        "elgen's own integrator): remove [link] or use --interface cs", file=spec.path, key="network.link")
+
+
+def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.PathLike | None = None,
+               interface: str = "cs", fmi_version: int = 2, codegen_dir=None, build=None, say=None) -> FmuFile:
+    """Write the FMU; ``out`` defaults to ``<build folder>/fmu/<modelIdentifier>.fmu``."""
+    check_options(spec, kind, interface, fmi_version)
     spec.require("controller", "trigger", "initial")
     if kind == "controller" and (not isinstance(agent, int) or not 1 <= agent <= spec.n):
         raise SpecError(f"--agent must be a follower index 1..{spec.n}, got {agent}", key="--agent")
-    if spec.simulation.method != "rk4" and kind == "network" and say is not None:
+    me = interface == "me"
+    if spec.simulation.method != "rk4" and kind == "network" and not me and say is not None:
         say(f"the spec's method is {spec.simulation.method}; the network FMU steps rk4 at h = {spec.simulation.step:g}")
-    step = _communication_step(spec, kind)
+    step = _communication_step(spec, kind) if not me else (spec.simulation.output_step or 0.01)
     b = build if build is not None else codegen(spec, out=codegen_dir, say=say)
-    plat = platform_folder()
-    headers = fmi_headers_dir()
-    lay = build_layout(spec, kind, agent)
+    plat = platform_folder(fmi_version)
+    headers = fmi_headers_dir(fmi_version)
+    lay = build_layout(spec, kind, agent, interface)
+    fmi3 = None
+    if fmi_version == 3:
+        from .description3 import Fmi3Layout
+        fmi3 = Fmi3Layout.of(lay)
     sname = safe_name(spec.name)
-    ident = f"elgen_{sname}_{kind}" + (f"{agent}" if kind == "controller" else "")
-    model_name = f"{spec.name} {kind}" + (f" (follower {agent})" if kind == "controller" else "")
-    config_probe = config_header(lay, model_name=model_name, guid="{}", spec=spec, csr=spec.network.csr())
+    ident = (f"elgen_{sname}_{kind}" + (f"{agent}" if kind == "controller" else "") + ("_me" if me else "")
+             + ("_fmi3" if fmi_version == 3 else ""))
+    model_name = f"{spec.name} {kind}" + (f" (follower {agent})" if kind == "controller" else "") + (
+        " (Model Exchange)" if me else "")
+    config_probe = config_header(lay, model_name=model_name, guid="{}", spec=spec, csr=spec.network.csr(), fmi3=fmi3)
     digest = hashlib.sha256((b.hash + config_probe).encode()).hexdigest()
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
-    config = config_header(lay, model_name=model_name, guid=guid, spec=spec, csr=spec.network.csr())
+    config = config_header(lay, model_name=model_name, guid=guid, spec=spec, csr=spec.network.csr(), fmi3=fmi3)
     stop = spec.simulation.t_end if kind == "network" else None
-    xml = model_description(lay, model_name=model_name, model_identifier=ident, guid=guid,
-                            description=spec.description or spec.name, step=step, stop=stop)
+    if fmi3 is not None:
+        from .description3 import build_description, model_description3
+        xml = model_description3(fmi3, model_name=model_name, model_identifier=ident, token=guid,
+                                 description=spec.description or spec.name, step=step, stop=stop)
+    else:
+        xml = model_description(lay, model_name=model_name, model_identifier=ident, guid=guid,
+                                description=spec.description or spec.name, step=step, stop=stop)
+    sources = fmu_sources(kind, interface, fmi_version)
     target = Path(out) if out else b.folder / "fmu" / f"{ident}.fmu"
     target = target.expanduser().resolve()
     try:
@@ -117,19 +168,22 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
         for f in (f"{AGENT_SOURCE}.c", f"{AGENT_SOURCE}.h", f"{MODEL_SOURCE}.h", "elgen.h", *CSRC_FILES) + (
                 ("elgen_structures.h",) if b.mixed else ()):
             shutil.copyfile(b.folder / f, src / f)
-        for f in FMU_CSRC:
+        for f in sources:
             (src / f).write_text(resources.files("elgen.fmu").joinpath("csrc", f).read_text(encoding="utf-8"))
-        for h in FMI_HEADERS:
+        for h in FMI_HEADERS[fmi_version]:
             shutil.copyfile(headers / h, src / h)
         (src / "elgen_fmu_config.h").write_text(config)
         (src / UNITY_SOURCE).write_text(
-            "/* The FMU's one translation unit: generated agent code, elgen's driver and controller API, the FMI layer. */\n"
+            "/* The FMU's one translation unit: generated agent code, elgen's driver and controller API, the FMU's\n"
+            "   shared parts, the model and the FMI layer. */\n"
             f'#include "{AGENT_SOURCE}.c"\n#include "elgen_driver.c"\n#include "elgen_controller.c"\n'
-            '#include "elgen_fmi2.c"\n')
+            + "".join(f'#include "{f}"\n' for f in sources))
+        if fmi3 is not None:
+            (src / "buildDescription.xml").write_text(build_description(ident))
         (work / "modelDescription.xml").write_text(xml)
         doc = work / "documentation"
         doc.mkdir()
-        (doc / "index.html").write_text(_documentation(spec, kind, agent, lay, step))
+        (doc / "index.html").write_text(_documentation(spec, kind, agent, lay, step, interface, fmi_version))
         bins = work / "binaries" / plat
         bins.mkdir(parents=True)
         _binary(work, bins / f"{ident}.so", b.folder / "fmu" / ".binaries", digest, kind, ident, say)
@@ -142,7 +196,15 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return FmuFile(path=target, kind=kind, model_identifier=ident, guid=guid,
-                   agent=agent if kind == "controller" else None, n_variables=len(lay.variables))
+                   agent=agent if kind == "controller" else None,
+                   n_variables=len(fmi3.variables) if fmi3 is not None else len(lay.variables),
+                   interface=interface, fmi_version=fmi_version)
+
+
+STATE_NOTE = ("FMU state: get, set and serialise (canGetAndSetFMUstate, canSerializeFMUstate); a run continued from a "
+              "restored state is bit for bit the run continued from the saved one. Parameters outside their valid "
+              "set (the spec loader's rule for the key they come from), inputs that are not finite and calls the FMI "
+              "state machine does not allow are errors reported through the logger.")
 
 
 def _binary(work: Path, target: Path, cache: Path, digest: str, kind: str, ident: str, say) -> None:
@@ -184,13 +246,16 @@ def _compile_binary(work, target, cached, kind, ident, say, compiler) -> None:
         pass                      # a cache that cannot be written only costs the next export a compile
 
 
-def _documentation(spec, kind, agent, lay, step) -> str:
+def _documentation(spec, kind, agent, lay, step, interface, fmi_version) -> str:
     rows = "\n".join(f"<tr><td><code>{v.name}</code></td><td>{v.causality}</td><td>{v.type}</td>"
                      f"<td>{'' if v.start is None else repr(v.start)}</td><td>{v.description}</td></tr>"
                      for v in lay.variables)
     who = f"follower {agent} of " if kind == "controller" else ""
+    what = "Model Exchange" if interface == "me" else "Co-Simulation"
+    sem = SEMANTICS["network_me" if interface == "me" else kind]
     return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{spec.name} {kind}</title></head><body>\n"
-            f"<h1>elgen {kind} FMU: {who}spec <code>{spec.name}</code></h1>\n<p>{SEMANTICS[kind]}</p>\n"
+            f"<h1>elgen {kind} FMU (FMI {fmi_version}.0 {what}): {who}spec <code>{spec.name}</code></h1>\n"
+            f"<p>{sem}</p>\n<p>{STATE_NOTE}</p>\n"
             f"<p>Simulation step h = {spec.simulation.step!r} s; default communication step {step!r} s.</p>\n"
             f"<table border='1'><tr><th>variable</th><th>causality</th><th>type</th><th>start</th>"
             f"<th>meaning</th></tr>\n{rows}\n</table></body></html>\n")

@@ -15,7 +15,7 @@ import numpy as np
 from ..control.inputs import fleet_inputs, laws_for_spec
 
 # per controller: gain index -> (FMI name, spec attribute that must be set for the variable to exist,
-#                                network-wide?, description)
+#                                network-wide?, description); _VALID: the spec loader's rule for each FMI name
 _SIMPLE = {
     "constant_gain": {
         "mu": ("mu", None, True, "μ: damping gain of the constant-gain controller (eq. agent_control_law_direct)"),
@@ -39,6 +39,18 @@ _SIMPLE = {
 }
 
 
+# valid sets (codes of elgen_fmu_model.h) and the spec key each parameter comes from
+FINITE, POSITIVE, NONNEGATIVE, OPEN_UNIT, AT_LEAST_ONE = 0, 1, 2, 3, 4
+_VALID = {
+    "constant_gain": {"mu": (POSITIVE, "controller.mu"), "beta1": (NONNEGATIVE, "trigger.beta1"),
+                      "beta2": (NONNEGATIVE, "trigger.beta2")},
+    "variable_gain": {"alpha": (POSITIVE, "controller.alpha"), "beta": (POSITIVE, "trigger.beta")},
+    "adaptive": {"alpha": (POSITIVE, "controller.alpha"), "gamma": (OPEN_UNIT, "trigger.gamma")},
+}
+_OMEGA = {"omega_scale": (POSITIVE, "trigger.omega.scale"), "omega_rate": (POSITIVE, "trigger.omega.rate")}
+MAX_INTERNAL_STEPS = 10_000_000     # default of the network CS FMU's max_internal_steps
+
+
 @dataclass
 class Variable:
     name: str
@@ -49,11 +61,15 @@ class Variable:
     description: str = ""
     start: float | None = None
     initial: str | None = None
+    valid: int = FINITE                    # parameters: the valid set (elgen_fmu_model.h V_*)
+    rule: str = ""                         # parameters: the spec key whose rule that is
+    derivative: str | None = None          # Model Exchange: the state this variable is the derivative of
 
 
 @dataclass
 class FmuLayout:
     kind: str                              # controller | network
+    interface: str = "cs"                  # cs | me
     variables: list[Variable] = field(default_factory=list)
     par_vr: list[list[int]] = field(default_factory=list)    # [agent][j] -> Real vr
     k_vr: list[list[int]] = field(default_factory=list)      # -1: constant 0 (or computed)
@@ -61,10 +77,15 @@ class FmuLayout:
     offsets: dict = field(default_factory=dict)              # VR_Q, VR_DQ, ... (first vr of each block)
     adaptive: dict | None = None                             # per agent: r and the offsets of Λ⁻¹, λmin(K)
     structure: list[int] = field(default_factory=list)       # [agent] -> structure of the build
+    x_vr: list[int] = field(default_factory=list)            # ME: Real vr of each continuous state (driver order)
+    dx_vr: list[int] = field(default_factory=list)           # ME: Real vr of its derivative
+    n_indicators: int = 0                                    # ME: event indicators
 
-    def add(self, name, type_, causality, variability, description="", start=None, initial=None) -> int:
+    def add(self, name, type_, causality, variability, description="", start=None, initial=None, *,
+            valid=FINITE, rule="", derivative=None) -> int:
         vr = sum(1 for v in self.variables if v.type == type_)
-        self.variables.append(Variable(name, type_, causality, variability, vr, description, start, initial))
+        self.variables.append(Variable(name, type_, causality, variability, vr, description, start, initial,
+                                       valid, rule, derivative))
         return vr
 
     def by_type(self, type_: str) -> list[Variable]:
@@ -75,14 +96,16 @@ def _idx(prefix: tuple, *ix) -> str:
     return "[" + ",".join(str(i) for i in (*prefix, *ix)) + "]" if (prefix or ix) else ""
 
 
-def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
-    """The variables of the ``kind`` FMU of ``spec`` (``agent``: the follower of a controller FMU, 1-based)."""
+def build_layout(spec, kind: str, agent: int = 1, interface: str = "cs") -> FmuLayout:
+    """The variables of the ``kind`` FMU of ``spec`` (``agent``: the follower of a controller FMU, 1-based;
+    ``interface``: cs, or me for the network's Model Exchange form)."""
     laws = laws_for_spec(spec)
     ri = fleet_inputs(spec, laws)
     law_of = lambda i: laws[int(ri.structure[i])]
     p, n = laws[0].p, spec.n
     agents = [agent - 1] if kind == "controller" else list(range(n))
-    lay = FmuLayout(kind=kind)
+    me = interface == "me"
+    lay = FmuLayout(kind=kind, interface=interface)
     lay.structure = [int(ri.structure[i]) for i in agents]
     coords = list(spec.groups[0].agent_spec.coordinates)
     ctl = laws[0].controller
@@ -114,8 +137,10 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
         for blk, nm, what in (("Q", "q", "q_i"), ("DQ", "dq", "q̇_i"), ("TAU", "tau", "held input τ_i")):
             for i in range(n):
                 for k in range(p):
-                    vr = lay.add(f"{nm}[{i + 1},{k + 1}]", "Real", "output", "continuous",
-                                 f"{what} of follower {i + 1}, coordinate {coords[k]}", initial="calculated")
+                    vr = lay.add(f"{nm}[{i + 1},{k + 1}]", "Real", "output",
+                                 "discrete" if me and blk == "TAU" else "continuous",
+                                 f"{what} of follower {i + 1}, coordinate {coords[k]}"
+                                 + (", a continuous state" if me and blk != "TAU" else ""), initial="calculated")
                     lay.offsets.setdefault("VR_" + blk, vr)
         for i in range(n):
             vr = lay.add(f"events[{i + 1}]", "Integer", "output", "discrete",
@@ -123,14 +148,16 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
             lay.offsets.setdefault("VI_EVENTS", vr)
         for k in range(p):
             vr = lay.add(f"leader[{k + 1}]", "Real", "parameter", "fixed",
-                         f"leader position q_0 (at rest), coordinate {coords[k]}", start=float(ri.q0[k]), initial="exact")
+                         f"leader position q_0 (at rest), coordinate {coords[k]}", start=float(ri.q0[k]), initial="exact",
+                         rule="initial.leader")
             lay.offsets.setdefault("VR_LEADER", vr)
         for blk, nm, col in (("Q0", "q_init", 0), ("DQ0", "dq_init", p)):
             for i in range(n):
                 for k in range(p):
                     vr = lay.add(f"{nm}[{i + 1},{k + 1}]", "Real", "parameter", "fixed",
                                  f"initial {'position' if col == 0 else 'velocity'} of follower {i + 1}, "
-                                 f"coordinate {coords[k]}", start=float(ri.x0[i, col + k]), initial="exact")
+                                 f"coordinate {coords[k]}", start=float(ri.x0[i, col + k]), initial="exact",
+                                 rule="initial.q" if col == 0 else "initial.dq")
                     lay.offsets.setdefault("VR_" + blk, vr)
 
     # -- gains -----------------------------------------------------------------------------------
@@ -142,17 +169,18 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
         fmi, attr, network_wide, desc = simple[g]
         if attr is not None and getattr(trig, attr) is None:
             continue                               # not used by this trigger family: the constant 0
+        valid, rule = {**_VALID[ctl], **_OMEGA}[fmi]
         for i in agents:
             j = list(law_of(i).gain_names).index(g)
             if network_wide:
                 if fmi not in shared:
                     shared[fmi] = lay.add(fmi, "Real", "parameter", "fixed", desc, start=float(ri.gains[i, j]),
-                                          initial="exact")
+                                          initial="exact", valid=valid, rule=rule)
                 k_vr[i][j] = shared[fmi]
             else:
                 k_vr[i][j] = lay.add(f"{fmi}{_idx(scope(i))}", "Real", "parameter", "fixed",
                                      desc + ("" if kind == "controller" else f", follower {i + 1}"),
-                                     start=float(ri.gains[i, j]), initial="exact")
+                                     start=float(ri.gains[i, j]), initial="exact", valid=valid, rule=rule)
     if ctl == "adaptive":
         K = np.asarray(spec.controller.K, float)
         Lam = {i: blk for g in spec.groups for i, blk in zip(g.followers, spec.Lambda_of(g))}
@@ -171,7 +199,8 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
                         k_vr[i][off + a + b * size] = lay.add(
                             f"{nm}{_idx(scope(i), *ix)}", "Real", "parameter", "fixed",
                             f"{desc}{'' if kind == 'controller' else f', follower {i + 1}'}, entry {ix}",
-                            start=float(mats[i][a, b]), initial="exact")
+                            start=float(mats[i][a, b]), initial="exact",
+                            rule=f"controller.{nm} (symmetric positive definite)")
         lay.adaptive = {"r": [rs[i] for i in agents], "K": o_K, "Lambda": o_L,
                         "Lambda_inv": [1 + p * p + rs[i] ** 2 for i in agents],
                         "lambda_min_K": [1 + p * p + 2 * rs[i] ** 2 + 3 for i in agents]}
@@ -180,13 +209,16 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
             assert names[o_lm] == "lambda_min_K" and names[o_li] == "Lambda_inv[1,1]"
 
     # -- a dynamic or custom trigger's own gains (λ, θ, or the custom rule's constants) ----------------
+    dynamic = spec.trigger.kind == "dynamic"
     for g in spec.trigger.rule.extra_gains if spec.trigger.rule is not None else ():
         for i in agents:
             j = list(law_of(i).gain_names).index(g)
             k_vr[i][j] = lay.add(f"{g}{_idx(scope(i))}", "Real", "parameter", "fixed",
                                  f"trigger parameter {g} ({spec.trigger.kind} rule)"
                                  + ("" if kind == "controller" else f", follower {i + 1}"),
-                                 start=float(ri.gains[i, j]), initial="exact")
+                                 start=float(ri.gains[i, j]), initial="exact",
+                                 valid=POSITIVE if dynamic else FINITE,
+                                 rule=f"trigger.{g}" if dynamic else f"trigger.parameters.{g}")
 
     # -- model parameters ------------------------------------------------------------------------
     par_vr = {i: [] for i in agents}
@@ -196,7 +228,7 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
             par_vr[i].append(lay.add(f"{nm}{_idx(scope(i))}", "Real", "parameter", "fixed",
                                      f"model parameter {nm} of {model.name}" + ("" if kind == "controller" else
                                                                                  f", follower {i + 1}"),
-                                     start=float(ri.par[i, j]), initial="exact"))
+                                     start=float(ri.par[i, j]), initial="exact", rule=f"parameter {nm} of the agent"))
 
 
     # -- initial controller states -----------------------------------------------------------------
@@ -210,13 +242,27 @@ def build_layout(spec, kind: str, agent: int = 1) -> FmuLayout:
                 f"Θ̂_i(0) entry {j + 1} ({model.theta_names[j]}), initial parameter estimate"
             xc_vr[i].append(lay.add(f"{label}{_idx(scope(i), *ix)}", "Real", "parameter", "fixed",
                                     what + ("" if kind == "controller" else f", follower {i + 1}"),
-                                    start=float(ri.x0[i, 2 * p + j]), initial="exact"))
+                                    start=float(ri.x0[i, 2 * p + j]), initial="exact",
+                                    valid=NONNEGATIVE if ctl == "variable_gain" else FINITE,
+                                    rule=f"controller.{label}"))
         for j, st in enumerate(law_of(i).trigger_state_names):          # η_i(0) of a dynamic / custom rule
             col = 2 * p + len(law_of(i).controller_state_names) + j
             xc_vr[i].append(lay.add(f"eta0{_idx(scope(i))}", "Real", "parameter", "fixed",
                                     "η_i(0), the initial state of the trigger"
                                     + ("" if kind == "controller" else f", follower {i + 1}"),
-                                    start=float(ri.x0[i, col]), initial="exact"))
+                                    start=float(ri.x0[i, col]), initial="exact",
+                                    valid=NONNEGATIVE if dynamic else FINITE, rule="trigger.eta0"))
+
+    # -- the run's bound (network Co-Simulation): the rk4 steps one doStep may take -----------------------
+    if kind == "network" and not me:
+        lay.offsets["VI_MAX_INTERNAL_STEPS"] = lay.add(
+            "max_internal_steps", "Integer", "parameter", "fixed",
+            "the most rk4 steps of h one doStep may take (a longer step is an error before anything is computed)",
+            start=MAX_INTERNAL_STEPS, initial="exact", valid=AT_LEAST_ONE, rule="max_internal_steps")
+
+    # -- Model Exchange: the controller states as locals, the derivatives of every continuous state --------
+    if me:
+        _me_states(spec, lay, laws, law_of, coords, ctl)
 
     npar_max = max(len(par_vr[i]) for i in agents)
     nc_max = max(len(xc_vr[i]) for i in agents)
@@ -230,3 +276,32 @@ def _simple_order(laws, ctl: str) -> list[str]:
     """The gains with an FMI name, in the controller's gain order."""
     return [g for g in laws[0].gain_names if g in _SIMPLE[ctl]]
 
+
+
+def _me_states(spec, lay: FmuLayout, laws, law_of, coords, ctl: str) -> None:
+    """The continuous states in the driver's order (per follower: q_i, q̇_i, μ_i or Θ̂_i, η_i), the locals of the
+    controller states and one derivative variable per state (``der(q[i,k])``, ...)."""
+    p, n = laws[0].p, spec.n
+    states: list[str] = []
+    for i in range(n):
+        law = law_of(i)
+        model = spec.follower_model(i)[0]
+        states += [f"q[{i + 1},{k + 1}]" for k in range(p)] + [f"dq[{i + 1},{k + 1}]" for k in range(p)]
+        for j, _ in enumerate(law.controller_state_names):
+            nm = f"mu[{i + 1}]" if ctl == "variable_gain" else f"theta_hat[{i + 1},{j + 1}]"
+            what = ("μ_i, the variable gain" if ctl == "variable_gain" else
+                    f"Θ̂_i entry {j + 1} ({model.theta_names[j]}), the parameter estimate")
+            lay.add(nm, "Real", "local", "continuous", f"{what} of follower {i + 1}, a continuous state",
+                    initial="calculated")
+            states.append(nm)
+        for _ in law.trigger_state_names:
+            nm = f"eta[{i + 1}]"
+            lay.add(nm, "Real", "local", "continuous", f"η_i, the trigger's state of follower {i + 1}, a continuous "
+                                                       "state", initial="calculated")
+            states.append(nm)
+    by_name = {v.name: v for v in lay.variables}
+    for nm in states:
+        lay.x_vr.append(by_name[nm].vr)
+        lay.dx_vr.append(lay.add(f"der({nm})", "Real", "local", "continuous", f"the time derivative of {nm}",
+                                 initial="calculated", derivative=nm))
+    lay.n_indicators = 0 if spec.trigger.period else n

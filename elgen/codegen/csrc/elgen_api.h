@@ -27,6 +27,8 @@
 #ifndef ELGEN_API_H
 #define ELGEN_API_H
 
+#include <stddef.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -166,6 +168,27 @@ const elgen_int* elgen_stepper_events(const elgen_stepper* s);  /* (n) events pe
 int elgen_stepper_status(const elgen_stepper* s);
 const char* elgen_stepper_message(const elgen_stepper* s);
 void elgen_stepper_free(elgen_stepper* s);
+
+/* elgen_stepper for FMI masters beyond advance (the network FMU: its FMU state and its Model Exchange
+ * form). Added at the end; nothing above changes.
+ *
+ * FMU state: the stepper's dynamic state (state vector, held inputs and memories, event counts and guards'
+ * memory, the link's updates in flight, step index, time, status) as bytes. A state restores into a stepper
+ * made from the same problem (sizes checked; anything else: ELGEN_BAD_INPUT, the stepper unchanged). A run
+ * continued from a restored state is bit for bit the run continued from the saved one. */
+size_t elgen_stepper_state_size(const elgen_stepper* s);
+int elgen_stepper_save(const elgen_stepper* s, void* buf, size_t size);          /* ELGEN_OK or ELGEN_BAD_INPUT */
+int elgen_stepper_restore(elgen_stepper* s, const void* buf, size_t size);       /* ELGEN_OK, _BAD_INPUT, _NO_MEMORY */
+
+/* Model Exchange: the closed loop's pieces at a state and time the caller integrates (advance is then not
+ * used). t is the controllers' clock (t = 0: the events of every follower made by elgen_stepper_new). No link
+ * (delay or loss): updates would wait for an advance. */
+void elgen_stepper_set(elgen_stepper* s, double t, const double* X);   /* X (n, nx) copied; NULL: keep the state */
+void elgen_stepper_rates(elgen_stepper* s, double* Xdot);             /* F(X, t) with the held inputs, (n, nx) */
+void elgen_stepper_triggers(elgen_stepper* s, double* f);             /* f_i(X, t) with the held memories, (n) */
+/* An event at (X, t) of every follower i with fire[i] != 0: its input and memory sampled and held, counted,
+   the Zeno guards applied (zeno_min_interval, zeno_window; not rk4's consecutive-steps rule). The status. */
+int elgen_stepper_fire(elgen_stepper* s, const char* fire);
 
 #ifdef __cplusplus
 }

@@ -1239,3 +1239,174 @@ void elgen_stepper_free(elgen_stepper* s) {
   ws_free(&s->ws);
   free(s);
 }
+
+/* ------------------------------------------------------------------------------------------ */
+/* elgen_stepper: FMU state and Model Exchange access (elgen_api.h)                            */
+#define STEPPER_STATE_MAGIC 0x454c47535441544cLL     /* "ELGSTATL" */
+
+/* the bytes of the dynamic state: one writer (save) and one reader (restore) walk the same list */
+typedef struct {
+  unsigned char* w;          /* save: destination (NULL: only count) */
+  const unsigned char* r;    /* restore: source */
+  size_t at, size;
+  int bad;
+} stepper_cursor;
+
+static void cur_bytes(stepper_cursor* c, void* v, size_t len) {
+  if (c->bad) return;
+  if (c->r) {
+    if (len > c->size - c->at) { c->bad = 1; return; }
+    memcpy(v, c->r + c->at, len);
+  } else if (c->w) {
+    memcpy(c->w + c->at, v, len);
+  }
+  c->at += len;
+}
+
+/* the fixed-size part: every field but the link's updates in flight */
+static void stepper_fixed(stepper_cursor* c, elgen_stepper* s) {
+  ws_t* ws = &s->ws;
+  elgen_result* res = &s->res;
+  const elgen_int n = ws->n, len = ws->len;
+  elgen_int stop = ws->stop;
+  cur_bytes(c, &s->k, sizeof s->k);
+  cur_bytes(c, &ws->t, sizeof ws->t);
+  cur_bytes(c, &stop, sizeof stop);
+  cur_bytes(c, &ws->rng, sizeof ws->rng);
+  cur_bytes(c, &res->n_events, sizeof res->n_events);
+  cur_bytes(c, &res->n_lost, sizeof res->n_lost);
+  cur_bytes(c, &res->steps, sizeof res->steps);
+  cur_bytes(c, &res->rejected, sizeof res->rejected);
+  cur_bytes(c, &res->status, sizeof res->status);
+  cur_bytes(c, &res->status_agent, sizeof res->status_agent);
+  cur_bytes(c, &res->status_time, sizeof res->status_time);
+  cur_bytes(c, &res->t_final, sizeof res->t_final);
+  cur_bytes(c, res->message, sizeof res->message);
+  cur_bytes(c, ws->X, sizeof(double) * (size_t)len);
+  cur_bytes(c, ws->tau, sizeof(double) * (size_t)(n * P));
+  if (NM) cur_bytes(c, ws->mem, sizeof(double) * (size_t)(n * NM));
+  cur_bytes(c, ws->last_event, sizeof(double) * (size_t)n);
+  cur_bytes(c, ws->bucket, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->bucket_count, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->last_step, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->run_len, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->ev_count, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->seq, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->applied_seq, sizeof(elgen_int) * (size_t)n);
+  ws->stop = (int)stop;
+}
+
+static size_t stepper_header_size(void) { return 6 * sizeof(elgen_int); }
+
+size_t elgen_stepper_state_size(const elgen_stepper* s) {
+  stepper_cursor c = {NULL, NULL, 0, 0, 0};
+  if (!s) return 0;
+  stepper_fixed(&c, (elgen_stepper*)s);       /* counting only: nothing is read or written */
+  return stepper_header_size() + c.at +
+         (s->ws.link ? (size_t)s->ws.n * sizeof(elgen_int) +
+                           (size_t)s->ws.n_pending * (sizeof(double) + sizeof(elgen_int) + sizeof(double) * P)
+                     : 0);
+}
+
+int elgen_stepper_save(const elgen_stepper* s, void* buf, size_t size) {
+  if (!s || !buf || size < elgen_stepper_state_size(s)) return ELGEN_BAD_INPUT;
+  elgen_stepper* m = (elgen_stepper*)s;        /* the cursor's fields are only read */
+  const ws_t* ws = &s->ws;
+  elgen_int head[6] = {STEPPER_STATE_MAGIC, ws->n, ws->len, NM, P, ws->link ? ws->n_pending : -1};
+  stepper_cursor c = {(unsigned char*)buf, NULL, 0, size, 0};
+  cur_bytes(&c, head, sizeof head);
+  stepper_fixed(&c, m);
+  if (ws->link)
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      cur_bytes(&c, &ws->pend_n[i], sizeof(elgen_int));
+      for (elgen_int k = 0; k < ws->pend_n[i]; ++k) {
+        double t = ws->pend_t[i][k];
+        cur_bytes(&c, &t, sizeof t);
+        cur_bytes(&c, &ws->pend_seq[i][k], sizeof(elgen_int));
+        cur_bytes(&c, ws->pend_tau[i] + k * P, sizeof(double) * P);
+      }
+    }
+  return c.bad ? ELGEN_BAD_INPUT : ELGEN_OK;
+}
+
+int elgen_stepper_restore(elgen_stepper* s, const void* buf, size_t size) {
+  if (!s || !buf) return ELGEN_BAD_INPUT;
+  ws_t* ws = &s->ws;
+  elgen_int head[6] = {0, 0, 0, 0, 0, 0};
+  stepper_cursor c = {NULL, (const unsigned char*)buf, 0, size, 0};
+  cur_bytes(&c, head, sizeof head);
+  if (c.bad || head[0] != STEPPER_STATE_MAGIC || head[1] != ws->n || head[2] != ws->len || head[3] != NM ||
+      head[4] != P || (head[5] >= 0) != (ws->link != 0))
+    return ELGEN_BAD_INPUT;
+  /* the fixed part into a scratch stepper first: a bad buffer leaves s unchanged */
+  const size_t fixed_at = c.at;
+  stepper_cursor probe = {NULL, NULL, 0, 0, 0};
+  stepper_fixed(&probe, s);
+  if (probe.at > size - c.at) return ELGEN_BAD_INPUT;
+  {
+    elgen_int k = 0;
+    memcpy(&k, (const unsigned char*)buf + fixed_at, sizeof k);
+    if (k < 0 || k > s->nsteps) return ELGEN_BAD_INPUT;
+  }
+  /* the link's updates: counts checked before anything changes */
+  size_t at = fixed_at + probe.at;
+  elgen_int total = 0;
+  if (ws->link) {
+    const size_t entry = sizeof(double) + sizeof(elgen_int) + sizeof(double) * P;
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      elgen_int m = 0;
+      if (sizeof m > size - at) return ELGEN_BAD_INPUT;
+      memcpy(&m, (const unsigned char*)buf + at, sizeof m);
+      at += sizeof m;
+      if (m < 0 || m > head[5] - total || (size_t)m > (size - at) / entry) return ELGEN_BAD_INPUT;
+      at += (size_t)m * entry;
+      total += m;
+    }
+    if (total != head[5]) return ELGEN_BAD_INPUT;
+    for (elgen_int i = 0; i < ws->n; ++i) ws->pend_n[i] = 0;
+    ws->n_pending = 0;
+  }
+  if (at != size) return ELGEN_BAD_INPUT;
+  stepper_fixed(&c, s);
+  if (ws->link) {
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      elgen_int m = 0;
+      cur_bytes(&c, &m, sizeof m);
+      for (elgen_int k = 0; k < m && !c.bad; ++k) {
+        double t = 0.0, tau[P] = {0.0};
+        elgen_int seq = 0;
+        cur_bytes(&c, &t, sizeof t);
+        cur_bytes(&c, &seq, sizeof seq);
+        cur_bytes(&c, tau, sizeof tau);
+        if (!push_update(ws, i, t, seq, tau)) {
+          set_status(ws, ELGEN_NO_MEMORY, i, ws->t, "out of memory for the updates in flight");
+          return ELGEN_NO_MEMORY;
+        }
+      }
+    }
+  }
+  s->res.progress_t = ws->t;
+  return c.bad ? ELGEN_BAD_INPUT : ELGEN_OK;
+}
+
+void elgen_stepper_set(elgen_stepper* s, double t, const double* X) {
+  if (X && X != s->ws.X) memcpy(s->ws.X, X, sizeof(double) * (size_t)s->ws.len);
+  s->ws.t = t;
+  s->res.progress_t = t;
+}
+
+void elgen_stepper_rates(elgen_stepper* s, double* Xdot) { network_rhs(&s->ws, s->ws.X, s->ws.t, Xdot); }
+
+void elgen_stepper_triggers(elgen_stepper* s, double* f) {
+  ws_t* ws = &s->ws;
+  all_sums(ws, ws->X);
+  for (elgen_int i = 0; i < ws->n; ++i) f[i] = call_trigger(ws, ws->X + XO(i), ws->sq + i * P, ws->sv + i * P, i, ws->t);
+}
+
+int elgen_stepper_fire(elgen_stepper* s, const char* fire) {
+  ws_t* ws = &s->ws;
+  all_sums(ws, ws->X);
+  for (elgen_int i = 0; i < ws->n && !ws->stop; ++i)
+    if (fire[i]) take_event(ws, ws->X, i, ws->t, -1);    /* step -1: no rk4 grid, no consecutive-steps rule */
+  return (int)s->res.status;
+}
