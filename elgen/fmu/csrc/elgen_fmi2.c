@@ -200,7 +200,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
   fmu_t* s = (fmu_t*)c;
   if (!allowed(s, "fmi2SetReal", M_SET) || !vector_args(s, "fmi2SetReal", vr, nvr, value)) return fmi2Error;
   for (size_t k = 0; k < nvr; ++k)
-    if (fmu_set_real(s, vr[k], value[k]) != FMU_OK) return fmi2Error;
+    if (fmu_check_real(s, vr[k], value[k]) != FMU_OK) return fmi2Error;
+  for (size_t k = 0; k < nvr; ++k) fmu_store_real(s, vr[k], value[k]);
   return fmi2OK;
 }
 
@@ -208,16 +209,16 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
   fmu_t* s = (fmu_t*)c;
   if (!allowed(s, "fmi2SetInteger", M_SET) || !vector_args(s, "fmi2SetInteger", vr, nvr, value)) return fmi2Error;
   for (size_t k = 0; k < nvr; ++k)
-    if (fmu_set_integer(s, vr[k], (long long)value[k]) != FMU_OK) return fmi2Error;
+    if (fmu_check_integer(s, vr[k], (long long)value[k]) != FMU_OK) return fmi2Error;
+  for (size_t k = 0; k < nvr; ++k) fmu_store_integer(s, vr[k], (long long)value[k]);
   return fmi2OK;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
   fmu_t* s = (fmu_t*)c;
   if (!allowed(s, "fmi2SetBoolean", M_SET) || !vector_args(s, "fmi2SetBoolean", vr, nvr, value)) return fmi2Error;
-  for (size_t k = 0; k < nvr; ++k)
-    if (fmu_set_boolean(s, vr[k], value[k]) != FMU_OK) return fmi2Error;
-  return fmi2OK;
+  (void)value;
+  return nvr == 0 ? fmi2OK : (fmu_check_boolean(s, vr[0]), fmi2Error);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {

@@ -1,6 +1,8 @@
 /*
  * elgen FMU: setting and reading one variable, by its FMI 2.0 value reference, with the checks every layer
  * applies (hand-written, shipped with elgen). Included by the FMU's unity file after elgen_fmu_model.h.
+ * A layer checks every value of a call (fmu_check_*) before it stores any (fmu_store_*): a refused call
+ * changes nothing.
  *
  * A value is refused (FMU_ERROR, a message naming the variable, nothing changed) when the variable does not
  * exist, is an output or a local, is a parameter after initialization, is an input that is not finite, or
@@ -55,7 +57,8 @@ static int fmu_settable(const fmu_t* s, int causality, const char* name) {
   return 1;
 }
 
-static int fmu_set_real(fmu_t* s, unsigned long vr, double v) {
+/* may v be set at vr? (a message when not; nothing changes) */
+static int fmu_check_real(const fmu_t* s, unsigned long vr, double v) {
   if (!fmu_vr_in(vr, ELGEN_FMU_NR)) {
     fmu_error(s, "unknown Real value reference %lu", vr);
     return FMU_ERROR;
@@ -72,12 +75,16 @@ static int fmu_set_real(fmu_t* s, unsigned long vr, double v) {
               fmu_valid_text(elgen_fmu_real_valid[vr]), elgen_fmu_real_rule[vr]);
     return FMU_ERROR;
   }
-  s->r[vr] = v;
-  if (cau == C_INPUT && s->mode == MODE_STEP) model_input_changed(s);
   return FMU_OK;
 }
 
-static int fmu_set_integer(fmu_t* s, unsigned long vr, long long v) {
+/* store a checked value */
+static void fmu_store_real(fmu_t* s, unsigned long vr, double v) {
+  s->r[vr] = v;
+  if (elgen_fmu_real_causality[vr] == C_INPUT && s->mode == MODE_STEP) model_input_changed(s);
+}
+
+static int fmu_check_integer(const fmu_t* s, unsigned long vr, long long v) {
   if (!fmu_vr_in(vr, ELGEN_FMU_NI)) {
     fmu_error(s, "unknown Integer value reference %lu", vr);
     return FMU_ERROR;
@@ -90,12 +97,12 @@ static int fmu_set_integer(fmu_t* s, unsigned long vr, long long v) {
               fmu_valid_text(elgen_fmu_int_valid[vr]));
     return FMU_ERROR;
   }
-  s->ints[vr] = v;
   return FMU_OK;
 }
 
-static int fmu_set_boolean(fmu_t* s, unsigned long vr, int v) {
-  (void)v;
+static void fmu_store_integer(fmu_t* s, unsigned long vr, long long v) { s->ints[vr] = v; }
+
+static int fmu_check_boolean(const fmu_t* s, unsigned long vr) {
   if (!fmu_vr_in(vr, ELGEN_FMU_NB)) {
     fmu_error(s, "unknown Boolean value reference %lu", vr);
     return FMU_ERROR;
