@@ -280,3 +280,18 @@ def test_fmu_sources_compile_without_warnings(fmus, tmp_path):
         ours = [ln for ln in proc.stderr.splitlines() if "warning:" in ln and
                 ln.split(":")[0].rsplit("/", 1)[-1] not in ("elgen_controller.c", "elgen_agent.c")]
         assert not ours, proc.stderr
+
+
+def test_an_edit_of_the_fmu_layer_is_a_new_binary(tmp_path, monkeypatch):
+    """The GUID and the binary cache's key cover the FMU layer's own C sources: an edited layer is compiled
+    again, never an old binary reused (found by the call-sequence fuzz)."""
+    import elgen.fmu.export as ex
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml")
+    a = elgen.export_fmu(spec, "controller", out=tmp_path / "a.fmu")
+    real = ex._fmu_source
+    monkeypatch.setattr(ex, "_fmu_source", lambda name: real(name) + ("\n/* edited */\n" if name == "elgen_fmi2.c"
+                                                                       else ""))
+    b = elgen.export_fmu(spec, "controller", out=tmp_path / "b.fmu")
+    assert a.guid != b.guid
+    with zipfile.ZipFile(b.path) as zf:
+        assert "/* edited */" in zf.read("sources/elgen_fmi2.c").decode()

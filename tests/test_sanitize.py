@@ -2,7 +2,8 @@
 AddressSanitizer and UndefinedBehaviorSanitizer ($ELGEN_CFLAGS_EXTRA), and the C-level tests run from
 standalone C programs compiled with them: rk4, dopri5, guards and statuses, bad sizes and settings
 (tests/csrc/driver_check.c), the example program of each build folder (make -C), the per-agent controller
-API (tests/csrc/controller_loop.c) and the FMUs (tests/csrc/fmu_host.c). A sanitizer report stops the
+API (tests/csrc/controller_loop.c) and the FMUs (tests/csrc/fmu_host.c, and the call-sequence fuzz
+tests/csrc/fmu_fuzz.c). A sanitizer report stops the
 program (halt_on_error) and fails the test. The sanitized libraries are never loaded into Python.
 
 Runs only with ELGEN_SANITIZE=1 (the Makefile target sets it): the sanitized builds take a minute.
@@ -129,6 +130,34 @@ def test_fmu_under_sanitizers(kind, san_root, tmp_path):
     _no_reports(proc.stderr)
     lines = proc.stdout.splitlines()
     assert lines[0].split()[2:] == lines[1].split()[2:]
+
+
+@pytest.mark.parametrize("case", ["controller", "network", "network_me", "network_me_periodic"])
+def test_fmu_call_sequence_fuzz_under_sanitizers(case, san_root, tmp_path):
+    """tests/csrc/fmu_fuzz.c against each kind's FMU, both built with ASan + UBSan: random legal and illegal FMI
+    call sequences (NaN, out-of-range parameters, unknown references, NULL pointers, wrong sizes, corrupted
+    FMU states): no sanitizer report, no leak, an error for every illegal call, success for every legal call
+    that computes nothing."""
+    pytest.importorskip("fmpy")
+    from test_fmu_fuzz import compile_fuzz, parse, prepare
+    old = os.environ.get("ELGEN_CFLAGS_EXTRA")
+    os.environ["ELGEN_CFLAGS_EXTRA"] = SANITIZE
+    try:
+        so, guid, meta = prepare(case, tmp_path, codegen_dir=san_root)
+    finally:
+        if old is None:
+            os.environ.pop("ELGEN_CFLAGS_EXTRA", None)
+        else:
+            os.environ["ELGEN_CFLAGS_EXTRA"] = old
+    exe = compile_fuzz(tmp_path / "fmu_fuzz", SAN_FLAGS)
+    proc = subprocess.run([str(exe), str(so), guid, str(meta), "2000", "7"], capture_output=True, text=True,
+                          timeout=1200, env={**os.environ, **RUNTIME_ENV})
+    _no_reports(proc.stderr)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-4000:]
+    n = parse(proc.stdout)
+    print(case, proc.stdout.strip())
+    assert n["sequences"] == 2000 and n["accepted_illegal"] == 0 and n["failed_sure"] == 0
+    assert n["illegal"] > 10000 and n["restores"] > 100
 
 
 @pytest.mark.parametrize("overrides", [[], "adaptive"])

@@ -98,6 +98,10 @@ def _communication_step(spec, kind: str) -> float:
     return round(ratio) * h
 
 
+def _fmu_source(name: str) -> str:
+    return resources.files("elgen.fmu").joinpath("csrc", name).read_text(encoding="utf-8")
+
+
 def check_options(spec, kind: str, interface: str, fmi_version: int) -> None:
     """The combinations elgen builds; a SpecError naming the option (the command line's exit 2) otherwise."""
     if kind not in KINDS:
@@ -143,7 +147,11 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
     model_name = f"{spec.name} {kind}" + (f" (follower {agent})" if kind == "controller" else "") + (
         " (Model Exchange)" if me else "")
     config_probe = config_header(lay, model_name=model_name, guid="{}", spec=spec, csr=spec.network.csr(), fmi3=fmi3)
-    digest = hashlib.sha256((b.hash + config_probe).encode()).hexdigest()
+    sources = fmu_sources(kind, interface, fmi_version)
+    # the GUID and the binary cache's key: the build, the configuration, and the FMU layer's own sources and
+    # FMI headers (an edit of any of them is a new binary)
+    layer = "".join(_fmu_source(f) for f in sources) + "".join((headers / h).read_text() for h in FMI_HEADERS[fmi_version])
+    digest = hashlib.sha256((b.hash + config_probe + layer).encode()).hexdigest()
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     config = config_header(lay, model_name=model_name, guid=guid, spec=spec, csr=spec.network.csr(), fmi3=fmi3)
     stop = spec.simulation.t_end if kind == "network" else None
@@ -154,7 +162,6 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
     else:
         xml = model_description(lay, model_name=model_name, model_identifier=ident, guid=guid,
                                 description=spec.description or spec.name, step=step, stop=stop)
-    sources = fmu_sources(kind, interface, fmi_version)
     target = Path(out) if out else b.folder / "fmu" / f"{ident}.fmu"
     target = target.expanduser().resolve()
     try:
@@ -169,7 +176,7 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
                 ("elgen_structures.h",) if b.mixed else ()):
             shutil.copyfile(b.folder / f, src / f)
         for f in sources:
-            (src / f).write_text(resources.files("elgen.fmu").joinpath("csrc", f).read_text(encoding="utf-8"))
+            (src / f).write_text(_fmu_source(f))
         for h in FMI_HEADERS[fmi_version]:
             shutil.copyfile(headers / h, src / h)
         (src / "elgen_fmu_config.h").write_text(config)

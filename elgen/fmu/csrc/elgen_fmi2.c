@@ -525,9 +525,13 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
 #if ELGEN_FMU_INTERFACE == FMU_ME
   fmu_t* s = (fmu_t*)c;
-  if (!allowed(s, "fmi2GetNominalsOfContinuousStates", M_EVAL | MODE_BIT(MODE_INSTANTIATED) | MODE_BIT(MODE_INIT)) ||
-      !me_sized(s, "fmi2GetNominalsOfContinuousStates", "nx", nx, ELGEN_FMU_NXTOT, x_nominal))
+  if (!allowed(s, "fmi2GetNominalsOfContinuousStates", M_EVAL | MODE_BIT(MODE_INSTANTIATED) | MODE_BIT(MODE_INIT)))
     return fmi2Error;
+  if (nx != ELGEN_FMU_NXTOT) {                       /* (the nominals need no model) */
+    fmu_error(s, "fmi2GetNominalsOfContinuousStates: nx = %zu, this FMU has %d", nx, ELGEN_FMU_NXTOT);
+    return fmi2Error;
+  }
+  if (nx > 0 && !not_null(s, "fmi2GetNominalsOfContinuousStates", "x_nominal", x_nominal)) return fmi2Error;
   for (size_t j = 0; j < nx; ++j) x_nominal[j] = 1.0;
   return fmi2OK;
 #else

@@ -33,6 +33,7 @@ static int controller_build(fmu_t* s, struct fmu_model* m) {
                                                                               : "bad argument");
     return 1;
   }
+  m->before = m->c;
   m->evaluated = 0;
   return 0;
 }
@@ -144,7 +145,7 @@ static int model_state_load(fmu_t* s, const unsigned char* buf, size_t size) {
   memcpy(&m->c, buf, sizeof(elgen_controller)); buf += sizeof(elgen_controller);
   memcpy(&m->before, buf, sizeof(elgen_controller)); buf += sizeof(elgen_controller);
   memcpy(&m->evaluated, buf, sizeof(int));
-  if (!controller_consistent(&m->c, &fresh) || !controller_consistent(&m->before, &fresh)) {
+  if (!controller_consistent(&m->c, &fresh) || (m->evaluated && !controller_consistent(&m->before, &fresh))) {
     fmu_error(s, "the FMU state's controller does not match this FMU's parameters");
     return 1;
   }
