@@ -202,3 +202,19 @@ def test_cli_writes_an_fmi3_fmu(cli, tmp_path):
     assert '"fmi_version": 3' in r.out and validate_fmu(str(tmp_path / "n3.fmu")) == []
     r = cli("fmu", PAPER / "sim2_directed.toml", "--fmi-version", "4", "--out", tmp_path / "x.fmu")
     assert r.code == 2 and "--fmi-version" in r.err and "Traceback" not in r.err
+
+
+def test_mixed_fleet_fmi3_arrays_and_results(tmp_path):
+    """A mixed fleet: a parameter every follower has is an array over the followers, one only some have a
+    variable per follower (l1_f4); the FMI 3.0 network equals the FMI 2.0 one at every output point."""
+    from conftest import ROOT
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml")
+    f2 = elgen.export_fmu(spec, "network", out=tmp_path / "m2.fmu")
+    f3 = elgen.export_fmu(spec, "network", fmi_version=3, out=tmp_path / "m3.fmu")
+    assert validate_fmu(str(f3.path)) == []
+    shape = {v.name: tuple(v.shape or ()) for v in read_model_description(str(f3.path)).modelVariables}
+    assert shape["m1"] == (spec.n,) and "l1_f4" in shape and "l1" not in shape
+    a = simulate_fmu(str(f2.path), stop_time=1.0, output_interval=0.01)
+    b = simulate_fmu(str(f3.path), stop_time=1.0, output_interval=0.01)
+    q2 = np.stack([np.stack([a[f"q[{i},{k}]"] for k in (1, 2)], -1) for i in range(1, spec.n + 1)], 1)
+    assert np.array_equal(q2, b["q"])

@@ -233,3 +233,15 @@ def test_cli_model_exchange_refusals(cli, tmp_path):
             "--out", tmp_path / "c.fmu")
     assert r.code == 2 and "link" in r.err and "--interface cs" in r.err
     assert not list(tmp_path.glob("*.fmu"))
+
+
+def test_mixed_fleet_model_exchange_matches_dopri5(tmp_path):
+    """Followers of different models and structures in one ME FMU (each follower's row of the state in the
+    driver's order): validated, and under CVode the events and trajectories of dopri5 over 1 s."""
+    from conftest import ROOT
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml", TIGHT)
+    f = elgen.export_fmu(spec, "network", interface="me", out=tmp_path / "mixed_me.fmu")
+    assert validate_fmu(str(f.path)) == []
+    dts, traj, ev_me, ev_d = compare_with_dopri5(f, spec, 1.0)
+    assert len(ev_me) == len(ev_d) > spec.n and [a for a, _ in ev_me] == [a for a, _ in ev_d]
+    assert max(d.max() for d in dts if len(d)) < 1e-6 and traj < 1e-6

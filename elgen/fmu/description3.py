@@ -61,18 +61,18 @@ class Fmi3Layout:
             if any((v.causality, v.variability, v.initial) != (first.causality, first.variability, first.initial)
                    for _, v in items):
                 raise ValueError(f"the elements of {base} differ in causality, variability or initial")
-            rank = {len(i) for i, _ in items}
-            if len(rank) != 1:
-                raise ValueError(f"the elements of {base} have different numbers of indices")
-            dims = tuple(max(i[d] for i, _ in items) for d in range(rank.pop()))
-            by_index = {i: v for i, v in items}
-            grid = list(itertools.product(*(range(1, d + 1) for d in dims)))
-            if len(by_index) != len(items) or set(by_index) != set(grid):
-                raise ValueError(f"the elements of {base} do not fill a {' x '.join(map(str, dims))} array")
-            elems = [by_index[i] for i in grid]
-            starts = None if first.start is None else [e.start for e in elems]
-            out.append(Var3(base, TYPES[type_], first.causality, first.variability, len(out), _base_text(first),
-                            first.initial, dims, [e.vr for e in elems], starts))
+            grid = _grid(items)
+            if grid is not None:
+                out.append(_var(base, type_, first, *grid, len(out)))
+                continue
+            # a quantity only some followers have, or with a size per follower (a mixed fleet's model parameters,
+            # its Θ̂_i(0)): one variable per follower, <name>_f<i>
+            for i in sorted({idx[0] for idx, _ in items if idx}):
+                sub = [(idx[1:], v) for idx, v in items if idx and idx[0] == i]
+                g = _grid(sub)
+                if g is None:
+                    raise ValueError(f"the elements of {base} of follower {i} do not fill an array")
+                out.append(_var(f"{base}_f{i}", type_, sub[0][1], *g, len(out)))
         return cls(lay.kind, out)
 
     def c_tables(self) -> list[str]:
@@ -95,6 +95,26 @@ class Fmi3Layout:
         ]
 
 
+def _grid(items):
+    """(dims, elements row-major) when the indices of ``items`` fill an array (or it is one scalar), else None."""
+    rank = {len(i) for i, _ in items}
+    if len(rank) != 1:
+        return None
+    r = rank.pop()
+    dims = tuple(max(i[d] for i, _ in items) for d in range(r))
+    by_index = {i: v for i, v in items}
+    cells = list(itertools.product(*(range(1, d + 1) for d in dims)))
+    if len(by_index) != len(items) or set(by_index) != set(cells):
+        return None
+    return dims, [by_index[i] for i in cells]
+
+
+def _var(name, type_, first, dims, elems, vr) -> Var3:
+    starts = None if first.start is None else [e.start for e in elems]
+    return Var3(name, TYPES[type_], first.causality, first.variability, vr, _base_text(first), first.initial, dims,
+                [e.vr for e in elems], starts)
+
+
 def _base_text(v) -> str:
     """An element's description without what names the element (its follower, coordinate or entry)."""
     text = v.description
@@ -106,8 +126,7 @@ def _base_text(v) -> str:
 
 
 def _start_text(v: Var3) -> str:
-    fmt = repr if v.type == "Float64" else (lambda x: str(int(x)))
-    return " ".join(fmt(float(x)) if v.type == "Float64" else fmt(x) for x in v.starts)
+    return " ".join(repr(float(x)) if v.type == "Float64" else str(int(x)) for x in v.starts)
 
 
 def model_description3(lay3: Fmi3Layout, *, model_name: str, model_identifier: str, token: str, description: str,

@@ -190,7 +190,7 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
         (work / "modelDescription.xml").write_text(xml)
         doc = work / "documentation"
         doc.mkdir()
-        (doc / "index.html").write_text(_documentation(spec, kind, agent, lay, step, interface, fmi_version))
+        (doc / "index.html").write_text(_documentation(spec, kind, agent, lay, step, interface, fmi_version, fmi3))
         bins = work / "binaries" / plat
         bins.mkdir(parents=True)
         _binary(work, bins / f"{ident}.so", b.folder / "fmu" / ".binaries", digest, kind, ident, say)
@@ -253,10 +253,15 @@ def _compile_binary(work, target, cached, kind, ident, say, compiler) -> None:
         pass                      # a cache that cannot be written only costs the next export a compile
 
 
-def _documentation(spec, kind, agent, lay, step, interface, fmi_version) -> str:
-    rows = "\n".join(f"<tr><td><code>{v.name}</code></td><td>{v.causality}</td><td>{v.type}</td>"
-                     f"<td>{'' if v.start is None else repr(v.start)}</td><td>{v.description}</td></tr>"
-                     for v in lay.variables)
+def _documentation(spec, kind, agent, lay, step, interface, fmi_version, fmi3=None) -> str:
+    if fmi3 is not None:                  # the FMI 3.0 variables: arrays with their dimensions
+        rows = "\n".join(f"<tr><td><code>{v.name}{'[' + ','.join(map(str, v.dims)) + ']' if v.dims else ''}</code>"
+                         f"</td><td>{v.causality}</td><td>{v.type}</td><td>{'' if v.starts is None else ' '.join(map(repr, v.starts))}"
+                         f"</td><td>{v.description}</td></tr>" for v in fmi3.variables)
+    else:
+        rows = "\n".join(f"<tr><td><code>{v.name}</code></td><td>{v.causality}</td><td>{v.type}</td>"
+                         f"<td>{'' if v.start is None else repr(v.start)}</td><td>{v.description}</td></tr>"
+                         for v in lay.variables)
     who = f"follower {agent} of " if kind == "controller" else ""
     what = "Model Exchange" if interface == "me" else "Co-Simulation"
     sem = SEMANTICS["network_me" if interface == "me" else kind]
