@@ -130,6 +130,14 @@ def test_periodic_rule_gives_time_events_at_the_sample_instants(me_fmus):
     assert max(d.max() for d in dts) < 1e-9 and traj < 1e-6
 
 
+def test_periodic_rule_with_a_period_that_is_not_a_multiple_of_h(tmp_path):
+    """Model Exchange has no rk4 grid: a dopri5 spec's period (7.3 ms, not a multiple of h) gives its events."""
+    spec = _spec("sim2_directed", ["simulation.method=dopri5", "trigger.period=7.3e-3"] + TIGHT)
+    f = elgen.export_fmu(spec, "network", interface="me", out=tmp_path / "p.fmu")
+    dts, traj, ev_me, ev_d = compare_with_dopri5(f, spec, 1.0)
+    assert len(ev_me) == len(ev_d) > spec.n and max(d.max() for d in dts) < 1e-9
+
+
 class Master:
     """A minimal deterministic ME master: classical RK4 at a fixed step, an event at a step's end where an
     indicator has reached 0 (enough to drive the FMU's calls; the accuracy tests use CVode)."""

@@ -112,6 +112,9 @@ static int model_exit_init(fmu_t* s) {
   pb->q0 = m->q0; pb->x0 = m->x0; pb->par = m->par; pb->gains = m->gains;
   pb->method = ELGEN_RK4;
   pb->h = ELGEN_FMU_H;
+#if ELGEN_FMU_INTERFACE == FMU_ME
+  if (ELGEN_FMU_TRIGGER_PERIOD > 0.0) pb->h = ELGEN_FMU_TRIGGER_PERIOD;   /* no rk4 steps: any period will do */
+#endif
   pb->t_end = (ELGEN_FMU_INTERFACE == FMU_CS && s->stop_defined) ? s->stop - s->start : ELGEN_FMU_H * 1e15;
   pb->out_dt = ELGEN_FMU_H;
   pb->cap_out = 2;
