@@ -41,3 +41,28 @@ def write_fuzz_meta(spec, kind: str, interface: str, path) -> None:
     lines += [f"{caus[v.causality]} {v.valid} {int(v.start or 0)}" for v in lay.by_type("Integer")]
     lines.append(f"bool {len(lay.by_type('Boolean'))}")
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def write_fuzz_meta3(spec, kind: str, path) -> None:
+    """The FMI 3.0 variables as tests/csrc/fmu_fuzz3.c reads them: kind, h, then per value reference its type
+    (0 time, 1 Float64, 2 Int32, 3 Boolean), causality (0 parameter, 1 input, 2 output, 3 local, 4 independent),
+    element count, start value (Int32 parameters) and the valid set of each element."""
+    from elgen.fmu.description3 import Fmi3Layout
+    from elgen.fmu.variables import build_layout
+    lay = build_layout(spec, kind, 1, "cs")
+    lay3 = Fmi3Layout.of(lay)
+    types = {"time": 0, "Float64": 1, "Int32": 2, "Boolean": 3}
+    caus = {"parameter": 0, "input": 1, "output": 2, "local": 3, "independent": 4}
+    by_vr = {t: {v.vr: v for v in lay.by_type(t)} for t in ("Real", "Integer", "Boolean")}
+    back = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+    rows = []
+    for v in lay3.variables:
+        if v.type == "time":
+            rows.append("0 4 1 0 0")
+            continue
+        valid = [by_vr[back[v.type]][e].valid for e in v.elements]
+        start = int(v.starts[0]) if v.type == "Int32" and v.starts else 0
+        rows.append(f"{types[v.type]} {caus[v.causality]} {len(v.elements)} {start} " + " ".join(map(str, valid)))
+    n_el = sum(max(len(v.elements), 1) for v in lay3.variables)
+    Path(path).write_text(f"{kind} h {spec.simulation.step!r} vars {len(lay3.variables)} elements {n_el}\n"
+                          + "\n".join(rows) + "\n")

@@ -132,14 +132,15 @@ def test_fmu_under_sanitizers(kind, san_root, tmp_path):
     assert lines[0].split()[2:] == lines[1].split()[2:]
 
 
-@pytest.mark.parametrize("case", ["controller", "network", "network_me", "network_me_periodic"])
+@pytest.mark.parametrize("case", ["controller", "network", "network_me", "network_me_periodic", "controller_fmi3",
+                                  "network_fmi3"])
 def test_fmu_call_sequence_fuzz_under_sanitizers(case, san_root, tmp_path):
-    """tests/csrc/fmu_fuzz.c against each kind's FMU, both built with ASan + UBSan: random legal and illegal FMI
-    call sequences (NaN, out-of-range parameters, unknown references, NULL pointers, wrong sizes, corrupted
-    FMU states): no sanitizer report, no leak, an error for every illegal call, success for every legal call
-    that computes nothing."""
+    """tests/csrc/fmu_fuzz.c (fmu_fuzz3.c) against each kind's FMI 2.0 (3.0) FMU, both built with ASan + UBSan:
+    random legal and illegal FMI call sequences (NaN, out-of-range parameters, unknown references, NULL
+    pointers, wrong sizes, corrupted FMU states): no sanitizer report, no leak, an error for every illegal call,
+    success for every legal call that computes nothing."""
     pytest.importorskip("fmpy")
-    from test_fmu_fuzz import compile_fuzz, parse, prepare
+    from test_fmu_fuzz import CASES3, FUZZ3_C, FUZZ_C, compile_fuzz, parse, prepare
     old = os.environ.get("ELGEN_CFLAGS_EXTRA")
     os.environ["ELGEN_CFLAGS_EXTRA"] = SANITIZE
     try:
@@ -149,7 +150,7 @@ def test_fmu_call_sequence_fuzz_under_sanitizers(case, san_root, tmp_path):
             os.environ.pop("ELGEN_CFLAGS_EXTRA", None)
         else:
             os.environ["ELGEN_CFLAGS_EXTRA"] = old
-    exe = compile_fuzz(tmp_path / "fmu_fuzz", SAN_FLAGS)
+    exe = compile_fuzz(tmp_path / "fmu_fuzz", SAN_FLAGS, FUZZ3_C if case in CASES3 else FUZZ_C)
     proc = subprocess.run([str(exe), str(so), guid, str(meta), "2000", "7"], capture_output=True, text=True,
                           timeout=1200, env={**os.environ, **RUNTIME_ENV})
     _no_reports(proc.stderr)

@@ -95,6 +95,8 @@ static int fmu_state_check(const fmu_t* s, const unsigned char* buf, size_t size
   }
   if (memcmp(h.guid, guid, sizeof guid) != 0 || h.kind != (unsigned)(ELGEN_FMU_KIND * 2 + ELGEN_FMU_INTERFACE)) {
     h.guid[sizeof h.guid - 1] = 0;
+    for (size_t k = 0; h.guid[k]; ++k)              /* printable ASCII only in the message */
+      if (h.guid[k] < 0x20 || h.guid[k] > 0x7e) h.guid[k] = '?';
     fmu_error(s, "this FMU state belongs to another FMU (GUID %s, this one is %s)", h.guid, ELGEN_FMU_GUID);
     return 1;
   }
