@@ -4,7 +4,10 @@ Names follow the spec's keys: gains ``mu``, ``alpha``, ``beta``, ``beta1``, ``be
 ``omega_scale``, ``omega_rate``, ``K[a,b]``, ``Lambda[a,b]`` (or ``K[a]``, ``Lambda[a]`` when every
 follower's matrix is diagonal), the model parameters by their names (``m1``, ``d2``, ...), the initial
 controller states ``mu0`` / ``theta_hat0[j]``. In the network FMU a per-follower quantity gets the
-follower index first (``beta1[3]``, ``m2[3]``, ``K[3,1,1]``); the network-wide gains (μ, α) are scalars.
+follower index first (``beta1[3]``, ``m2[3]``, ``K[3,1,1]``); the network-wide gains (μ, α) are scalars. The
+network's Co-Simulation FMU adds ``max_internal_steps``; its Model Exchange form adds the controller and trigger
+states as locals (``mu[i]``, ``theta_hat[i,j]``, ``eta[i]``) and one derivative per continuous state
+(``der(q[i,k])``, ...). Every parameter carries its valid set: the spec loader's rule for the key it comes from.
 """
 from __future__ import annotations
 
