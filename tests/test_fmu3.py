@@ -204,6 +204,7 @@ def test_cli_writes_an_fmi3_fmu(cli, tmp_path):
     assert r.code == 2 and "--fmi-version" in r.err and "Traceback" not in r.err
 
 
+@pytest.mark.slow
 def test_mixed_fleet_fmi3_arrays_and_results(tmp_path):
     """A mixed fleet: a parameter every follower has is an array over the followers, one only some have a
     variable per follower (l1_f4); the FMI 3.0 network equals the FMI 2.0 one at every output point."""

@@ -130,6 +130,7 @@ def test_periodic_rule_gives_time_events_at_the_sample_instants(me_fmus):
     assert max(d.max() for d in dts) < 1e-9 and traj < 1e-6
 
 
+@pytest.mark.slow
 def test_periodic_rule_with_a_period_that_is_not_a_multiple_of_h(tmp_path):
     """Model Exchange has no rk4 grid: a dopri5 spec's period (7.3 ms, not a multiple of h) gives its events."""
     spec = _spec("sim2_directed", ["simulation.method=dopri5", "trigger.period=7.3e-3"] + TIGHT)
@@ -243,6 +244,7 @@ def test_cli_model_exchange_refusals(cli, tmp_path):
     assert not list(tmp_path.glob("*.fmu"))
 
 
+@pytest.mark.slow
 def test_mixed_fleet_model_exchange_matches_dopri5(tmp_path):
     """Followers of different models and structures in one ME FMU (each follower's row of the state in the
     driver's order): validated, and under CVode the events and trajectories of dopri5 over 1 s."""
