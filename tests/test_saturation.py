@@ -128,3 +128,14 @@ def test_bad_scale_and_torque_budget_exit_2_naming_the_key(cli, sets, key):
 def test_urdf_agent_takes_a_torque_budget():
     spec = elgen.load_spec(SPECS / "examples" / "ur5e_constant_gain.toml", ["agent.tau_max=[150, 150, 150, 28, 28, 28]"])
     assert spec.tau_max.shape == (spec.n, 6) and spec.tau_max[0, 3] == 28
+
+
+def test_network_fmu_saturates_like_simulate(tmp_path):
+    from fmpy import simulate_fmu
+    spec = elgen.load_spec(SIM2, ["simulation.saturate=true", "agent.tau_max=5", "simulation.t_end=1"])
+    fmu = elgen.export_fmu(spec, "network", out=tmp_path / "net.fmu")
+    r = simulate_fmu(str(fmu.path), stop_time=1.0, output_interval=0.01)
+    res = elgen.simulate(spec)
+    assert max(np.abs(r[n]).max() for n in r.dtype.names if n.startswith("tau")) == 5.0
+    q = np.array([[r[f"q[{i},{k}]"][-1] for k in (1, 2)] for i in range(1, spec.n + 1)])
+    assert np.array_equal(q, res.x_final[:, :2])

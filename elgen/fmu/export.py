@@ -146,14 +146,16 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
              + ("_fmi3" if fmi_version == 3 else ""))
     model_name = f"{spec.name} {kind}" + (f" (follower {agent})" if kind == "controller" else "") + (
         " (Model Exchange)" if me else "")
-    config_probe = config_header(lay, model_name=model_name, guid="{}", spec=spec, csr=spec.network.csr(), fmi3=fmi3)
+    config_probe = config_header(lay, model_name=model_name, guid="{}", spec=spec, csr=spec.network.csr(), fmi3=fmi3,
+                                 agent=agent)
     sources = fmu_sources(kind, interface, fmi_version)
     # the GUID and the binary cache's key: the build, the configuration, and the FMU layer's own sources and
     # FMI headers (an edit of any of them is a new binary)
     layer = "".join(_fmu_source(f) for f in sources) + "".join((headers / h).read_text() for h in FMI_HEADERS[fmi_version])
     digest = hashlib.sha256((b.hash + config_probe + layer).encode()).hexdigest()
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
-    config = config_header(lay, model_name=model_name, guid=guid, spec=spec, csr=spec.network.csr(), fmi3=fmi3)
+    config = config_header(lay, model_name=model_name, guid=guid, spec=spec, csr=spec.network.csr(), fmi3=fmi3,
+                           agent=agent)
     stop = spec.simulation.t_end if kind == "network" else None
     if fmi3 is not None:
         from .description3 import build_description, model_description3

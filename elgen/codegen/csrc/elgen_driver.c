@@ -1342,6 +1342,8 @@ static void stepper_fixed(stepper_cursor* c, elgen_stepper* s) {
   cur_bytes(c, ws->ev_count, sizeof(elgen_int) * (size_t)n);
   cur_bytes(c, ws->seq, sizeof(elgen_int) * (size_t)n);
   cur_bytes(c, ws->applied_seq, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->sat, (size_t)n);                            /* saturation (pb->saturate) */
+  cur_bytes(c, ws->sat_since, sizeof(double) * (size_t)n);
   ws->stop = (int)stop;
 }
 

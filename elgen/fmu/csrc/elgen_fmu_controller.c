@@ -33,6 +33,10 @@ static int controller_build(fmu_t* s, struct fmu_model* m) {
                                                                               : "bad argument");
     return 1;
   }
+  if (ELGEN_FMU_SATURATE && elgen_controller_set_saturation(&m->c, elgen_fmu_tau_max) != ELGEN_CTRL_OK) {
+    fmu_error(s, "the torque budget tau_max is not positive");
+    return 1;
+  }
   m->before = m->c;
   m->evaluated = 0;
   return 0;

@@ -127,6 +127,7 @@ static int model_exit_init(fmu_t* s) {
   pb->trigger_period = ELGEN_FMU_TRIGGER_PERIOD;      /* the spec's periodic evaluation and link */
   pb->delay_min = ELGEN_FMU_DELAY_MIN; pb->delay_max = ELGEN_FMU_DELAY_MAX;
   pb->loss = ELGEN_FMU_LOSS; pb->seed = ELGEN_FMU_SEED; pb->retry = ELGEN_FMU_H;
+  if (ELGEN_FMU_SATURATE) { pb->tau_max = elgen_fmu_tau_max; pb->saturate = 1; }   /* [simulation] saturate */
   int status = 0;
   m->stepper = elgen_stepper_new(pb, &status, why, (int)sizeof why);
   if (!m->stepper) {
