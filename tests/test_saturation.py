@@ -139,3 +139,16 @@ def test_network_fmu_saturates_like_simulate(tmp_path):
     assert max(np.abs(r[n]).max() for n in r.dtype.names if n.startswith("tau")) == 5.0
     q = np.array([[r[f"q[{i},{k}]"][-1] for k in (1, 2)] for i in range(1, spec.n + 1)])
     assert np.array_equal(q, res.x_final[:, :2])
+
+
+def test_tune_takes_the_torque_budget_as_a_constraint(tmp_path, cli):
+    out = tmp_path / "tune"
+    r = cli("tune", SIM2, "--vary", "controller.mu=3:6", "--samples", "2", "--batch", "2", "--horizon", "2",
+            "--tau-max", "8", "--no-standing", "--no-plots", "--no-progress", "--workers", "1", "--out", out, "--json")
+    assert r.code in (0, 1), r
+    s = json.loads(r.out)
+    assert "peak_budget <= 1" in s["search"]["constraints"]
+    import pandas as pd
+    pts = pd.read_csv(out / "points.csv")
+    ok = pts[pts["status"] == "ok"]
+    assert len(ok) and np.allclose(ok["peak_budget"], ok["peak_input"] / 8.0)

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..errors import SpecError
 from .common import add_spec_argument, load, print_json, print_table
 
-OBJECTIVES = "events, consensus_time, min_inter_event_time, peak_input, final_error, final_velocity"
+OBJECTIVES = "events, consensus_time, min_inter_event_time, peak_input, peak_budget, final_error, final_velocity"
 
 
 def register(sub) -> None:
@@ -56,6 +56,9 @@ def register(sub) -> None:
     p.add_argument("--robust", default=None, metavar="worst|median|Q",
                    help="how a candidate's draws combine into one value per objective: the worst (default), "
                         "the median, or the Q-quantile from best to worst (e.g. 0.9)")
+    p.add_argument("--tau-max", default=None, metavar="T",
+                   help="torque budget: a number or one per joint (comma-separated); sets [agent] tau_max and adds "
+                        "the constraint peak_budget<=1 (max over joints of peak |tau_k| / tau_max_k)")
     p.add_argument("--certified-only", action="store_true",
                    help="simulate only candidates whose gains elgen design certifies")
     p.add_argument("--no-spec-point", action="store_true",
@@ -113,10 +116,19 @@ def run(args) -> int:
     from .sweep import _sigterm_as_interrupt, _Terminated
     _check_args(args)
     spec = load(args)
+    constraints = list(args.constraint)
+    if args.tau_max is not None:
+        from .design import _tau_max
+        tm = _tau_max(args.tau_max, spec.dof)
+        if spec.mixed:
+            spec = spec.with_overrides({f"followers.{g.index}.agent.tau_max": tm for g in spec.groups})
+        else:
+            spec = spec.with_overrides({"agent.tau_max": tm})
+        constraints.append("peak_budget<=1")
     graph = None
     if args.random_graph is not None:
         graph = RandomGraph(density=args.random_graph, undirected=args.undirected_graph)
-    spec, config = make_config(spec, vary=args.vary, objectives=args.objective, constraints=args.constraint,
+    spec, config = make_config(spec, vary=args.vary, objectives=args.objective, constraints=constraints,
                                horizon=args.horizon, samples=args.samples, batch=args.batch, seed=args.seed,
                                sampler=args.sampler, method=args.method, tol=args.tol, random=args.random,
                                graph=graph, draws=args.draws, robust=args.robust,

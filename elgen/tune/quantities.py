@@ -7,6 +7,7 @@ runs of one candidate (random initial states or graphs) combine into one value (
 | consensus_time | first time after which max‖q_i − q_0‖ and max‖q̇_i‖ stay below the tolerance (∞: not within the horizon) | smaller |
 | min_inter_event_time | the smallest inter-event time of any follower (Definition def:min_IE_time; the horizon when no follower has two events) | larger |
 | peak_input | the largest held input |τ_ik| of any follower and joint, over every hold (summary.json peak_input) | smaller |
+| peak_budget | max over followers and joints of |τ_ik| / tau_max_k (needs a torque budget; <= 1: within it) | smaller |
 | final_error | max‖q_i − q_0‖ at the end of the run | smaller |
 | final_velocity | max‖q̇_i‖ at the end of the run | smaller |
 """
@@ -45,6 +46,8 @@ QUANTITIES = {q.name: q for q in (
     Quantity("min_inter_event_time", "min_inter_event_time", "maximize", "s",
              "smallest inter-event time of any follower"),
     Quantity("peak_input", "peak_input", "minimize", "", "largest held input |tau_ik| of any follower and joint"),
+    Quantity("peak_budget", "peak_budget", "minimize", "",
+             "max over joints of peak |tau_k| / tau_max_k (the torque budget, --tau-max or [agent] tau_max)"),
     Quantity("final_error", "max_position_error", "minimize", "rad", "max|q_i - q_0| at the end of the run"),
     Quantity("final_velocity", "max_velocity", "minimize", "rad/s", "max|dq_i| at the end of the run"),
 )}

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..sweep.task import run_sample
 
-EXTRA_COLUMNS = ("peak_input",)     # the consensus time is a sweep column already (None unless the run is ok here)
+EXTRA_COLUMNS = ("peak_input", "peak_budget")     # the consensus time is a sweep column already (None unless the run is ok here)
 
 
 def measure(result, spec) -> dict:
@@ -18,9 +18,13 @@ def measure(result, spec) -> dict:
     from ..report.consensus import consensus_time
     tol = float(spec.simulation.consensus_tol)
     tc = consensus_time(result.t, result.q, result.dq, result.q0, tol) if result.status == "ok" else None
-    pk = (result.summary.get("peak_input") or {}).get("max")
+    info = result.summary.get("peak_input") or {}
+    pk = info.get("max")
     peak = float(pk) if pk is not None and np.isfinite(pk) else None
-    return {"consensus_time": tc, "peak_input": peak}
+    budget = None                   # max_k (peak |τ_k| over the followers) / (the smallest tau_max_k)
+    if spec.tau_max is not None and info.get("per_joint") is not None:
+        budget = float(np.max(np.asarray(info["per_joint"], float) / np.asarray(spec.tau_max, float).min(axis=0)))
+    return {"consensus_time": tc, "peak_input": peak, "peak_budget": budget}
 
 
 def run_candidate(payload: dict, sample: dict, options: dict, codegen_dir: str | None = None) -> dict:
