@@ -79,10 +79,11 @@ def test_simulation2_text_report_and_strict():
 
 def test_gamma_option_selects_gamma(tmp_path, cli_in):
     spec = _hand(tmp_path)
-    a = json.loads(cli_in("design", spec, "--json", "--gamma", "mmatrix").out)
-    b = json.loads(cli_in("design", spec, "--json", "--gamma", "lmi").out)
+    chain = ("--certifiers", "corollary2,direct")
+    a = json.loads(cli_in("design", spec, "--json", "--gamma", "mmatrix", *chain).out)
+    b = json.loads(cli_in("design", spec, "--json", "--gamma", "lmi", *chain).out)
     assert a["network"]["method"] == "mmatrix" and b["network"]["method"] == "lmi"
-    auto = json.loads(cli_in("design", spec, "--json").out)
+    auto = json.loads(cli_in("design", spec, "--json", *chain).out)
     assert auto["certified"]["mu_min"] == pytest.approx(min(a["certified"]["mu_min"], b["certified"]["mu_min"]))
 
 

@@ -217,7 +217,7 @@ def test_schur_bounds_against_exact_eigenvalues(spec_path):
 
 
 # -- certificates as data ------------------------------------------------------------------------------
-def test_every_certificate_rechecks_from_its_data(sim2, cli):
+def test_every_certificate_rechecks_from_its_data(sim2):
     spec, res = sim2
     certs = [res.mu_min_certificate, *res.beta_certificates.values()]
     assert all(c is not None and c.holds for c in certs)
@@ -229,10 +229,9 @@ def test_every_certificate_rechecks_from_its_data(sim2, cli):
     for c in [chain.mu_min_certificate, *chain.beta_certificates.values()]:
         got = checker.check(_data(c))
         assert all(got.values()), (c.certifier, c.gains, got)
-    # and the JSON of the command line carries the same data
-    r = cli("design", PAPER / "sim2_directed.toml", "--json")
-    assert r.code == 0, r
-    d = json.loads(r.out)["certified"]["at_mu_min"]
+    # and the JSON `elgen design --json` prints (res.to_dict through the same encoder) carries the same data
+    from elgen.files import jsonable
+    d = json.loads(json.dumps(jsonable(res.to_dict())))["certified"]["at_mu_min"]
     assert d["certifier"] == "lmi" and all(checker.check(d["data"]).values())
 
 
@@ -266,10 +265,13 @@ def test_initial_state_certificate(tmp_path):
                                                             f'file = "{(SPECS / "agents" / "two_link.toml").as_posix()}"')
     text = text.replace("omega = { scale = 1.8, rate = 0.2 }", "omega = { scale = 0.001, rate = 0.2 }")
     spec = elgen.load_spec(write_spec(tmp_path, text))
-    res = elgen.design(spec, certifiers=("lmi",))
+    res = elgen.design(spec, certifiers=("lmi",), gamma="mmatrix")
     cert = res.mu_min_certificate
     assert cert.holds and cert.data["initial_set"]["kind"] == "state"
     assert all(checker.check(_data(cert)).values())
-    ball = elgen.design(spec.with_overrides({"design.initial_set": "ball"}), certifiers=("lmi",))
-    assert cert.quantities["Vbar_star"] < ball.mu_min_certificate.quantities["Vbar_star"]
-    assert res.mu_min < ball.mu_min
+    # the same problem with the (k_a, k_b) ball: V(0)'s bound is larger, μ_min too
+    from elgen.design.lmi import LMISolver, lmi_data
+    ball = LMISolver(lmi_data(spec, res.inputs, res.gamma, "ball"))
+    s = ball.mu_min(0.0, 0.0, tol=1e-4)
+    assert cert.quantities["Vbar_star"] < ball.point(s.gains, s.choices).level["Vbar_star"]
+    assert res.mu_min < s.value

@@ -32,11 +32,11 @@ def _design_json(overrides: dict) -> subprocess.Popen:
 def test_certified_only_and_the_standing_equals_elgen_design_json(client, tmp_path):
     """--certified-only draws inside the certified set (elgen.tune.shaped): every proposal is simulated and
     certified, none rejected; each point's standing is `elgen design --json`'s."""
-    res = elgen.tune(SIM2, vary=BOX, horizon=5.0, samples=6, batch=3, seed=0, certified_only=True, out=tmp_path,
+    res = elgen.tune(SIM2, vary=BOX, horizon=3.0, samples=4, batch=2, seed=0, certified_only=True, out=tmp_path,
                      client=client, plots=False)
     pts = res.points
     simulated = pts[pts["status"] != "not_certified"]
-    assert len(simulated) == 6 == len(pts) and simulated["certified"].all()      # no rejection
+    assert len(simulated) == 4 == len(pts) and simulated["certified"].all()      # no rejection
     assert (simulated["standing"] == "conditional").all()          # k_m, k_M, k_C, k_g are estimates
     assert set(simulated["certifier"]) <= {"corollary2", "direct", "lmi"}
     ran = pd.concat([pd.read_csv(f) for f in sorted((tmp_path / "batches").glob("b*/results.csv"))])

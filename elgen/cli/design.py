@@ -269,7 +269,7 @@ def _print_recommendation(spec, rec, path, mixed_note=False) -> None:
     print("  " + ", ".join(f"{k} = {_f(v)}" for k, v in b.gains().items()))
     print(f"  events to consensus {_f(b.events)} (x{_f(r['events'], 3)}), consensus at {_f(b.consensus_time)} s "
           f"(x{_f(r['time'], 3)}), peak |tau| {_f(b.peak, 4)} (x{_f(r['torque'], 3)}): price F = {_f(b.price, 3)}")
-    print(f"  binding (beta just past it): {'; '.join(b.binding)}")
+    print(f"  binding (least margin): {'; '.join(b.binding)}")
     if b.standing != "proven":
         print(f"  standing {b.standing}: not proven: {', '.join(rec.unproven)}")
     print(f"run it:\n  {rec.command(path)}")

@@ -493,11 +493,6 @@ class LMISolver:
         return self._choices(z), m
 
     # -- μ ----------------------------------------------------------------------------------------
-    def mu_lo(self) -> float:
-        """A safe lower end for the scan: μ*_5 / 20 (μ*_5 = (γ̄k̄_M/λ_min(Q))^½, eq. cond_mu_Vb)."""
-        d = self.d
-        return math.sqrt(float(d.gamma.max()) * d.kMd / d.lambda_min_Q) / 20.0
-
     def _boundary(self, make_gains, lo: float, hi: float, ch, feasible_high: bool, geometric: bool,
                   tol: float = REL_TOL) -> tuple:
         """Bisection of [lo, hi] for the certified set's boundary: the choices re-optimised locally (warm)

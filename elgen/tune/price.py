@@ -68,10 +68,13 @@ class Candidate:
     ratios: dict = field(default_factory=dict)
     over_budget: bool = False
     certificate: object = None
+    keys: tuple = ("network.scale", "controller.mu", "trigger.beta1", "trigger.beta2", "trigger.omega.scale")
 
     def gains(self) -> dict:
-        return {"network.scale": self.kappa, "controller.mu": self.mu, "trigger.beta1": self.beta,
+        """The dotted keys this point sets (those the spec's trigger has), usable as --set KEY=VALUE."""
+        allv = {"network.scale": self.kappa, "controller.mu": self.mu, "trigger.beta1": self.beta,
                 "trigger.beta2": self.beta, "trigger.omega.scale": self.omega_scale}
+        return {k: allv[k] for k in self.keys}
 
     def to_dict(self) -> dict:
         return {"gains": self.gains(), "mu_min": self.mu_min, "mu_over_mu_min": self.mu_factor, "gamma": self.gamma,
@@ -123,6 +126,8 @@ class CertifiedSearch:
         tr = self.spec.trigger
         self.state_terms = tr.kind in ("mixed", "state")
         self.offset = tr.kind in ("mixed", "time")
+        self.keys = ("network.scale", "controller.mu") + (("trigger.beta1", "trigger.beta2") if self.state_terms
+                                                          else ()) + (("trigger.omega.scale",) if self.offset else ())
         om = trigger_omega_scale(self.spec)
         self.abar = float(np.mean(om)) if np.any(om > 0) else 1.0
         self.build = codegen(self.spec)
@@ -177,7 +182,7 @@ class CertifiedSearch:
     # -- one point ------------------------------------------------------------------------------------
     def evaluate(self, kappa: float, w: float, f: float) -> Candidate:
         a = w * kappa**2 * self.abar if self.offset else 0.0
-        c = Candidate(kappa=float(kappa), omega_scale=float(a), mu_factor=float(f))
+        c = Candidate(kappa=float(kappa), omega_scale=float(a), mu_factor=float(f), keys=self.keys)
         mm, gm = self.mu_min(kappa, a)
         c.mu_min, c.gamma = mm, gm
         if not math.isfinite(mm):
@@ -200,9 +205,9 @@ class CertifiedSearch:
         c.certified = cert.holds
         c.standing = cert.standing
         c.failing = cert.failing
-        if self.state_terms and c.certified:
-            past = certificate(solver, (c.mu, beta * (1 + 3 * BETA_INSIDE), beta * (1 + 3 * BETA_INSIDE)), ch)
-            c.binding = past.failing or ["(beta's search bound)"]
+        if c.certified:                 # the rows with the least relative margin: what limits β (and μ) here
+            rows = sorted((r for r in cert.rows if math.isfinite(r.margin)), key=lambda r: r.margin)
+            c.binding = [f"{r.name} (margin {r.margin:.2g})" for r in rows[:2]]
         if not c.certified:
             c.status = "not certified"
             return self._keep(c)
@@ -211,10 +216,7 @@ class CertifiedSearch:
 
     def _simulate(self, c: Candidate) -> None:
         from ..sim import simulate
-        over = {k: v for k, v in c.gains().items() if self.offset or k != "trigger.omega.scale"}
-        if not self.state_terms:
-            over.pop("trigger.beta1", None)
-            over.pop("trigger.beta2", None)
+        over = c.gains()
         try:
             res = simulate(self.spec, method="dopri5", t_end=self.horizon, overrides=over, build=self.build)
         except SpecError as exc:

@@ -25,7 +25,8 @@ def lyapunov_setup(spec: Spec, *, mu_bar: float | None = None) -> LyapunovSetup:
         return adaptive(loop)
     from ..design import design
     from ..design.coefficients import p_coefficients
-    res = design(spec)
+    from ..design.constant_gain import CHAIN_CERTIFIERS
+    res = design(spec, certifiers=CHAIN_CERTIFIERS)        # the claims are the paper's V and p (eq. p_uv_def)
     pb = res.p_bound()
     kind = loop.trigger
     scale = np.asarray(pb.omega_scale if pb.omega_scale is not None else np.zeros(loop.n), float)
