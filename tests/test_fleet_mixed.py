@@ -242,3 +242,15 @@ def test_verify_on_a_mixed_fleet_fails_below_mu5_as_homogeneous(mu, holds):
     pd_rows = [r for r in rep.rows if r.claim == "v_positive_definite"]
     assert pd_rows and all(r.holds == holds for r in pd_rows)
     assert rep.ok == holds
+
+
+def test_prove_on_a_mixed_fleet_proves_every_group():
+    """--prove on a mixed fleet: each group's bounds proven, the fleet-wide one the extreme, named by group."""
+    from elgen.design.api import proven_bounds
+    from elgen.proof import prove_bounds
+    spec = elgen.load_spec(MIXED_2DOF)
+    bounds, sources, proofs = proven_bounds(spec, budget=40)
+    per = [prove_bounds(spec.group_model(g), budget=20) for g in spec.groups]
+    assert bounds["k_m"] == min(p["k_m"].proven for p in per)
+    assert bounds["k_M"] == max(p["k_M"].proven for p in per)
+    assert all(sources[k].startswith("proven") and "fleet-wide: group" in sources[k] for k in bounds)

@@ -214,7 +214,7 @@ def _recommend(args, spec) -> int:
         raise SpecError("--recommend certifies the paper's triggers (mixed, state, time); this spec's is "
                         f"'{spec.trigger.kind if spec.trigger else None}'", key="trigger.kind")
     bounds = sources = None
-    if not args.no_prove and not spec.mixed:
+    if not args.no_prove:
         bounds, sources, _ = proven_bounds(spec, args.budget, progress=None if args.json else say)
     certifier = "lmi"
     if args.certifiers is not None:
@@ -230,11 +230,11 @@ def _recommend(args, spec) -> int:
     if args.json:
         print_json(rec.to_dict(path))
         return 0 if rec.found else 1
-    _print_recommendation(spec, rec, path, mixed_note=spec.mixed and not args.no_prove)
+    _print_recommendation(spec, rec, path)
     return 0 if rec.found else 1
 
 
-def _print_recommendation(spec, rec, path, mixed_note=False) -> None:
+def _print_recommendation(spec, rec, path) -> None:
     ref = rec.reference
     g = ", ".join(f"{k} = {_f(v)}" for k, v in ref.gains.items())
     from ..design.result import CERTIFIER_NAMES
@@ -255,9 +255,6 @@ def _print_recommendation(spec, rec, path, mixed_note=False) -> None:
                       f"consensus, {rec.wall_time_s:.0f} s):")
     for n in rec.notes:
         print(f"note: {n}")
-    if mixed_note:
-        print("note: a mixed fleet's bounds are not proven here (declared or estimated per group): standing "
-              "conditional")
     b = rec.best
     if b is None:
         close = rec.to_dict(path)["closest"]

@@ -10,15 +10,38 @@ def proven_bounds(spec: Spec, budget: float | None = None, progress=None) -> tup
     """(bounds, sources, proofs): k_m, k_M, k_C, k_g proven by elgen.proof over [agent.range]."""
     from ..model.properties import estimate_bounds
     from ..proof import DEFAULT_BUDGET, prove_spec_bounds
+    budget = DEFAULT_BUDGET if budget is None else budget
     if spec.mixed:
-        raise spec.sources.error("followers", "--prove proves one agent model's bounds; prove each group's with "
-                                 "elgen check --prove on a spec of that group's agent, and declare them in its "
-                                 "[bounds] (the fleet-wide bounds are their extremes)")
-    proofs = prove_spec_bounds(spec, budget=DEFAULT_BUDGET if budget is None else budget,
-                               estimates=estimate_bounds(spec.agent), progress=progress)
+        return _proven_fleet_bounds(spec, budget, progress)
+    proofs = prove_spec_bounds(spec, budget=budget, estimates=estimate_bounds(spec.agent), progress=progress)
     bounds = {k: pb.proven for k, pb in proofs.items()}
     sources = {k: f"proven (branch-and-bound over [agent.range], gap {pb.gap:.2g}, {pb.status})"
                for k, pb in proofs.items()}
+    return bounds, sources, proofs
+
+
+def _proven_fleet_bounds(spec: Spec, budget: float, progress=None) -> tuple[dict, dict, dict]:
+    """A mixed fleet: each group's k_m, k_M, k_C, k_g proven (the budget shared), the fleet-wide bound the
+    extreme over the groups (smallest k_m, largest k_M, k_C, k_g), naming the group that attains it."""
+    from ..model.properties import estimate_bounds
+    from ..proof import ProofError, prove_bounds
+    per = []
+    for g in spec.groups:
+        model = spec.group_model(g)
+        try:
+            pb = prove_bounds(model, budget=budget / len(spec.groups), estimates=estimate_bounds(model),
+                              progress=progress)
+        except ProofError as exc:
+            raise spec.sources.error(exc.key or "followers", f"{g.describe()}: {exc.reason}") from None
+        per.append((g, pb))
+    bounds, sources, proofs = {}, {}, {}
+    for name in ("k_m", "k_M", "k_C", "k_g"):
+        pick = min if name == "k_m" else max
+        g, pb = pick(per, key=lambda gp: gp[1][name].proven)
+        b = pb[name]
+        bounds[name], proofs[name] = b.proven, b
+        sources[name] = (f"proven (branch-and-bound over [agent.range], gap {b.gap:.2g}, {b.status}; fleet-wide: "
+                         f"{g.describe()})")
     return bounds, sources, proofs
 
 
