@@ -206,7 +206,8 @@ class CertifiedSearch:
         c.standing = cert.standing
         c.failing = cert.failing
         if c.certified:                 # the rows with the least relative margin: what limits β (and μ) here
-            rows = sorted((r for r in cert.rows if math.isfinite(r.margin)), key=lambda r: r.margin)
+            rows = sorted((r for r in cert.rows if math.isfinite(r.margin) and r.label != "subsec:IC_bound"),
+                          key=lambda r: r.margin)          # (the level rows are tight by construction)
             c.binding = [f"{r.name} (margin {r.margin:.2g})" for r in rows[:2]]
         if not c.certified:
             c.status = "not certified"
