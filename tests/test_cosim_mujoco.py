@@ -114,7 +114,8 @@ def test_cli_cosim_writes_a_run_folder_verify_reads(cli, tmp_path):
     r = cli("cosim", two_link_urdf_spec(tmp_path), "--t-end", "0.5", "--out", out)
     assert r.code == 0, r
     s = json.loads((out / "summary.json").read_text())
-    assert s["plant"] == "mujoco" and s["mujoco_version"] == mujoco.__version__
+    assert s["plant"] == "mujoco" and s["mujoco_version"] == mujoco.__version__ and s["loop"] == "c"
+    assert "C loop" in r.out and (out / "plant.xml").read_text().startswith("<mujoco model=")
     assert (out / "trajectory.npz").is_file() and (out / "events.csv").read_text().startswith("agent,time,step")
     assert list(out.glob("*.png")) and "regularisation: 4 bodies" in r.out
     v = cli("verify", out, "--no-search", "--json")
@@ -127,3 +128,85 @@ def test_cli_cosim_refuses_an_expression_agent_and_bad_regularisation(cli, tmp_p
     r = cli("cosim", UR5E, "--regularize", "0", "--out", tmp_path / "r")
     assert r.code == 2 and "--regularize" in r.err
     assert not (tmp_path / "r").exists()
+
+
+# -- the C loop (elgen/cosim/csrc/elgen_mjloop.c) ---------------------------------------------------------------
+def _same(a, b) -> bool:
+    eq = lambda u, v: np.array_equal(u, v, equal_nan=True)   # noqa: E731
+    return all(eq(getattr(a, f), getattr(b, f)) for f in ("t", "x", "tau", "memory", "events_time", "events_agent",
+                                                          "events_step", "x_final", "tau_final", "memory_final"))
+
+
+def test_c_loop_equals_the_python_loop_bit_for_bit(ur5e_runs):
+    spec, _, _ = ur5e_runs
+    b = elgen.codegen(spec)
+    c = elgen.cosim(spec, t_end=0.5, build=b, loop="c")
+    py = elgen.cosim(spec, t_end=0.5, build=b, loop="python")
+    assert c.summary["loop"] == "c" and py.summary["loop"] == "python"
+    assert len(c.events_time) > 50 and _same(c, py)
+    assert c.summary["steps"] == py.summary["steps"] == 10000
+
+
+def test_c_loop_with_controller_states_and_periodic_triggers(tmp_path):
+    """The variable-gain controller (μ_i integrated by the controller API), triggers every 4th step: the C loop's
+    samples of μ_i, memories and events equal the Python loop's."""
+    spec = elgen.load_spec(two_link_urdf_spec(tmp_path), {
+        "controller": {"kind": "variable_gain", "alpha": 1.0, "mu0": 4.0},
+        "trigger": {"kind": "mixed", "beta": 0.1, "omega": {"scale": 1e-3, "rate": 0.2}, "period": 2e-4}})
+    c = elgen.cosim(spec, t_end=0.5, loop="c")
+    py = elgen.cosim(spec, t_end=0.5, loop="python")
+    assert c.x.shape[2] == 5 and np.all(np.diff(c.x[:, :, 4], axis=0) >= 0)     # μ_i grows (μ̇ = α‖q̇‖²)
+    assert np.all(c.events_step % 4 == 0) and len(c.events_time) > 20 and _same(c, py)
+
+
+def test_c_loop_stops_as_the_python_loop_on_divergence(tmp_path):
+    spec = elgen.load_spec(two_link_urdf_spec(tmp_path), ["simulation.divergence_bound=0.9"])   # dq grows past it
+    c = elgen.cosim(spec, t_end=1.0, loop="c")
+    py = elgen.cosim(spec, t_end=1.0, loop="python")
+    assert c.status == py.status == "diverged" and c.summary["message"] == py.summary["message"]
+    assert c.summary["status_time"] == py.summary["status_time"] and _same(c, py)
+
+
+def test_run_folder_holds_the_mujoco_model_that_ran(ur5e_runs, tmp_path):
+    """plant.xml loads in MuJoCo to the model the run used, number for number, and its steps are the same."""
+    spec, mj, _ = ur5e_runs
+    folder = mj.save(tmp_path / "run", plots="none")
+    from elgen.cosim.mujoco_plant import build_plant
+    ran = build_plant(spec, spec.simulation.step)
+    loaded = mujoco.MjModel.from_xml_path(str(folder / "plant.xml"))
+    for f in ("body_mass", "body_inertia", "body_ipos", "body_iquat", "body_pos", "body_quat", "jnt_axis",
+              "dof_armature", "dof_damping"):
+        assert np.array_equal(getattr(loaded, f), getattr(ran.model, f)), f
+    assert loaded.opt.timestep == spec.simulation.step and loaded.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    d1, d2 = mujoco.MjData(loaded), ran.data
+    rng = np.random.default_rng(1)
+    d1.qpos[:] = d2.qpos[:] = rng.uniform(-2, 2, loaded.nq)
+    d1.qfrc_applied[:] = d2.qfrc_applied[:] = rng.uniform(-5, 5, loaded.nv)
+    for _ in range(200):
+        mujoco.mj_step(loaded, d1)
+        mujoco.mj_step(ran.model, d2)
+    assert np.array_equal(d1.qpos, d2.qpos) and np.array_equal(d1.qvel, d2.qvel)
+
+
+def test_without_mujoco_headers_the_python_loop_runs_after_one_line(cli, tmp_path, monkeypatch):
+    monkeypatch.setenv("ELGEN_MUJOCO_DIR", str(tmp_path / "no_mujoco_here"))
+    out = tmp_path / "run"
+    r = cli("cosim", two_link_urdf_spec(tmp_path), "--t-end", "0.05", "--out", out, "--no-plots")
+    assert r.code == 0, r
+    lines = [ln for ln in r.err.splitlines() if "C loop" in ln]
+    assert len(lines) == 1 and "mujoco.h not found" in lines[0] and "from Python" in lines[0]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["loop"] == "python" and "mujoco.h not found" in s["loop_note"] and (out / "plant.xml").is_file()
+    r = cli("cosim", two_link_urdf_spec(tmp_path), "--t-end", "0.05", "--out", tmp_path / "r2", "--loop", "c")
+    assert r.code == 2 and "'--loop'" in r.err and "mujoco.h not found" in r.err and "Traceback" not in r.err
+
+
+def test_headers_of_another_mujoco_version_are_refused(tmp_path, monkeypatch):
+    from elgen.cosim.mujoco_loop import LoopUnavailable, find_mujoco
+    inc = tmp_path / "include" / "mujoco"
+    inc.mkdir(parents=True)
+    (inc / "mujoco.h").write_text("#define mjVERSION_HEADER 1\n")
+    (tmp_path / "libmujoco.so.0.0.1").write_bytes(b"")
+    monkeypatch.setenv("ELGEN_MUJOCO_DIR", str(tmp_path))
+    with pytest.raises(LoopUnavailable, match="version 1"):
+        find_mujoco()

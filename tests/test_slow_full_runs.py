@@ -40,3 +40,5 @@ def test_bench_script_runs_and_writes_its_json(tmp_path):
     assert r["numpy"]["same_events_as_c"] is True
     assert [s["status"] for s in r["scaling"]] == ["ok"] * len(r["scaling"])
     assert r["urdf"]["max_abs_difference"] < 1e-9 and r["urdf"]["ops_newton_euler"] < r["urdf"]["ops_christoffel"]
+    if "skipped" not in r["mujoco"]:
+        assert r["mujoco"]["loop"] == "c" and r["mujoco"]["c_and_python_loops_identical"] is True

@@ -12,8 +12,9 @@ def register(sub) -> None:
                        description="Co-simulation: the spec's URDF followers as MuJoCo models (RK4 at the spec's step "
                                    "h, gravity and armature as the spec says, no contacts or joint limits), each "
                                    "follower driven by elgen's per-agent controller API (elgen_controller.h) at every "
-                                   "step. Writes the same run folder as elgen simulate (summary.json with a plant "
-                                   "field, trajectory.npz, events.csv, plots), which elgen verify reads. Exit 2 on bad "
+                                   "step, in a C loop against the MuJoCo library (--loop). Writes the same run folder as elgen simulate "
+                                   "(summary.json with plant and loop fields, trajectory.npz, events.csv, plots) and "
+                                   "the MuJoCo model as plant.xml; elgen verify reads it. Exit 2 on bad "
                                    "input (e.g. an agent without a URDF), 3 when the run diverges or triggers densely.")
     add_spec_argument(p)
     p.add_argument("--plant", choices=("mujoco",), default="mujoco", help="the simulator of the plant")
@@ -22,6 +23,10 @@ def register(sub) -> None:
     p.add_argument("--regularize", type=float, default=None, metavar="I",
                    help="inertia (kg m^2) added to bodies MuJoCo would refuse (zero mass or inertia), "
                         "default 1e-9; its effect on M is reported")
+    p.add_argument("--loop", choices=("auto", "c", "python"), default="auto",
+                   help="who steps MuJoCo and the controllers: c (elgen's C loop against the mujoco package's "
+                        "library, no Python between the steps), python, or auto (default: c when MuJoCo's headers "
+                        "and library are found, else python with one line saying why)")
     p.add_argument("--codegen-dir", metavar="DIR", help="root folder of the builds")
     p.add_argument("--plots", choices=("auto", "overview", "all", "none"), default="auto",
                    help="figures: auto (by the network's size), overview, all, none (default auto)")
@@ -48,7 +53,7 @@ def run(args) -> int:
             raise SpecError("--plant mujoco runs agents given by a URDF; this spec's agent is written with "
                             "expressions (give [agent] urdf = \"...\", base, tip)", file=spec.path, key=g.key)
     b = codegen(spec, out=args.codegen_dir, say=say)
-    res = cosim(spec, args.plant, t_end=args.t_end, build=b, regularize=reg, progress=True)
+    res = cosim(spec, args.plant, t_end=args.t_end, build=b, regularize=reg, progress=True, loop=args.loop)
     folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / f"{spec.name}-{args.plant}"
     folder = res.save(folder, plots="none" if args.no_plots else args.plots)
     report(res.summary, args.json)

@@ -45,7 +45,8 @@ def report(s: dict, as_json: bool = False) -> None:
         print_json(s)
         return
     ev = s["events"]
-    plant = f" ({s['plant']} plant)" if s.get("plant") else ""
+    plant = (f" ({s['plant']} plant" + (f", {'C' if s['loop'] == 'c' else 'Python'} loop" if s.get("loop") else "")
+             + ")") if s.get("plant") else ""
     print(f"spec {s['spec']}: {s['controller']} / {s['trigger']} trigger, {s['method']}"
           + (f" h = {s['step']:g}" if s["step"] else f" rtol {s['rtol']:g}, atol {s['atol']:g}")
           + f", t_end {s['t_end']:g} s, {s['n_agents']} followers{plant}")

@@ -41,6 +41,7 @@ class MujocoPlant:
     n: int
     p: int
     regularized: list = field(default_factory=list)   # (follower, body, joint, what) of each regularised body
+    xml: str = ""                                      # the MJCF text it was compiled from (plant.xml)
 
     @property
     def q(self) -> np.ndarray:
@@ -80,9 +81,21 @@ def _body_inertia(pi: np.ndarray, eps: float) -> tuple[float, np.ndarray, np.nda
     return m, c, Ic, notes
 
 
-def build_plant(spec, h: float, regularize: float = DEFAULT_REGULARIZE) -> MujocoPlant:
-    """The spec's followers as one MuJoCo model with RK4 at step ``h``."""
+def _num(v) -> str:
+    """A double as MJCF text that parses back to the same double (repr: shortest round-trip form)."""
+    return repr(float(v))
+
+
+def _nums(vs) -> str:
+    return " ".join(_num(v) for v in np.asarray(vs, float).reshape(-1))
+
+
+def plant_mjcf(spec, h: float, regularize: float = DEFAULT_REGULARIZE) -> tuple[str, list]:
+    """The spec's followers as MJCF text (every number written so that it parses back exactly), and the
+    regularisation notes. This text is the model that runs (``build_plant`` compiles it) and the run
+    folder's plant.xml."""
     mujoco = require_mujoco()
+    from xml.sax.saxutils import quoteattr
     from ..spec.urdf_agent import UrdfAgentSpec
     for g in spec.groups:
         if not isinstance(g.agent_spec, UrdfAgentSpec):
@@ -92,19 +105,19 @@ def build_plant(spec, h: float, regularize: float = DEFAULT_REGULARIZE) -> Mujoc
     if len(gravities) > 1:
         raise SpecError(f"MuJoCo has one gravity for the whole model; the follower groups have {sorted(gravities)}",
                         file=spec.path, key="followers")
-    n, p = spec.n, spec.dof
-    ms = mujoco.MjSpec()
-    ms.modelname = f"elgen_{spec.name}"
-    ms.option.timestep = h
-    ms.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    ms.option.gravity = [0.0, 0.0, -gravities.pop()]
-    ms.option.disableflags = int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    lines = [f"<mujoco model={quoteattr('elgen_' + spec.name)}>",
+             "  <!-- written by elgen (elgen cosim --plant mujoco): one kinematic tree per follower, the serial chain",
+             "       elgen reads from the URDF, each follower's own inertial parameters and armature; RK4 at the spec's",
+             "       step, contacts and joint limits off. Open it with `python -m mujoco.viewer --mjcf plant.xml`. -->",
+             '  <compiler angle="radian" autolimits="false"/>',
+             f'  <option timestep="{_num(h)}" integrator="RK4" gravity="0 0 {_num(-gravities.pop())}">',
+             '    <flag constraint="disable" contact="disable"/>', "  </option>", "  <worldbody>"]
     notes = []
-    for i in range(n):
+    for i in range(spec.n):
         g = spec.groups[int(spec.group_of[i])]
         model, row = spec.follower_model(i)
         chain, names = g.agent_spec.chain, list(model.param_names)
-        parent = ms.worldbody
+        depth = 2
         for k, body in enumerate(chain.bodies):
             pi = row[10 * k:10 * (k + 1)]
             m, c, Ic, why = _body_inertia(pi, regularize)
@@ -112,23 +125,34 @@ def build_plant(spec, h: float, regularize: float = DEFAULT_REGULARIZE) -> Mujoc
                 notes.append({"follower": i + 1, "body": body.link, "joint": body.joint, "change": w})
             quat = np.zeros(4)
             mujoco.mju_mat2Quat(quat, np.ascontiguousarray(body.R0, float).reshape(-1))
-            b = parent.add_body(name=f"f{i + 1}_{body.link}", pos=np.asarray(body.p0, float), quat=quat)
-            b.mass = m
-            b.ipos = c
-            b.fullinertia = [Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]]
-            b.explicitinertial = True
-            jt = mujoco.mjtJoint.mjJNT_SLIDE if body.kind == "prismatic" else mujoco.mjtJoint.mjJNT_HINGE
+            jt = "slide" if body.kind == "prismatic" else "hinge"
             arm_name = f"armature{k + 1}"
             armature = float(row[names.index(arm_name)]) if arm_name in names else 0.0
-            b.add_joint(name=f"f{i + 1}_{body.joint}", type=jt, axis=np.asarray(body.axis, float),
-                        limited=mujoco.mjtLimited.mjLIMITED_FALSE, damping=0.0, armature=armature,
-                        frictionloss=0.0, stiffness=0.0)
-            parent = b
+            ind = "  " * depth
+            lines += [f"{ind}<body name={quoteattr(f'f{i + 1}_{body.link}')} pos=\"{_nums(body.p0)}\" "
+                      f"quat=\"{_nums(quat)}\">",
+                      f"{ind}  <inertial pos=\"{_nums(c)}\" mass=\"{_num(m)}\" fullinertia=\""
+                      f"{_nums([Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]])}\"/>",
+                      f"{ind}  <joint name={quoteattr(f'f{i + 1}_{body.joint}')} type=\"{jt}\" axis=\"{_nums(body.axis)}\" "
+                      f"limited=\"false\" damping=\"0\" armature=\"{_num(armature)}\" frictionloss=\"0\" stiffness=\"0\"/>"]
+            depth += 1
+        for d in range(depth - 1, 1, -1):
+            lines.append("  " * d + "</body>")
+    lines += ["  </worldbody>", "</mujoco>", ""]
+    return "\n".join(lines), notes
+
+
+def build_plant(spec, h: float, regularize: float = DEFAULT_REGULARIZE) -> MujocoPlant:
+    """The spec's followers as one MuJoCo model with RK4 at step ``h``, compiled from :func:`plant_mjcf`'s text
+    (``MujocoPlant.xml``)."""
+    mujoco = require_mujoco()
+    xml, notes = plant_mjcf(spec, h, regularize)
+    n, p = spec.n, spec.dof
     try:
-        model = ms.compile()
+        model = mujoco.MjModel.from_xml_string(xml)
     except Exception as exc:   # MuJoCo's compiler error: bad input for this plant
         raise SpecError(f"MuJoCo cannot compile the plant: {exc}", file=spec.path, key="agent") from None
     data = mujoco.MjData(model)
     if model.nv != n * p:
         raise SpecError(f"the MuJoCo plant has {model.nv} degrees of freedom, expected {n} x {p}", key="agent")
-    return MujocoPlant(model=model, data=data, n=n, p=p, regularized=notes)
+    return MujocoPlant(model=model, data=data, n=n, p=p, regularized=notes, xml=xml)

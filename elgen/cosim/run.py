@@ -48,9 +48,19 @@ def _m_change(spec, plant, x0_q, ri) -> dict:
     return {"max_abs": float(worst_abs), "max_rel": float(worst), "poses": len(qs)}
 
 
+LOOPS = ("auto", "c", "python")
+
+
+def _say(message: str) -> None:
+    print(f"elgen: {message}", file=sys.stderr, flush=True)
+
+
 def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_dir=None, overrides=None,
-          regularize: float = DEFAULT_REGULARIZE, progress: bool = False, build=None):
-    """Run the spec with ``plant`` as the plant; returns a SimResult (``.save(dir)`` writes the run folder)."""
+          regularize: float = DEFAULT_REGULARIZE, progress: bool = False, build=None, loop: str = "auto"):
+    """Run the spec with ``plant`` as the plant; returns a SimResult (``.save(dir)`` writes the run folder, with
+    the MuJoCo model as plant.xml). ``loop``: "c" steps MuJoCo and the controllers in C (elgen_mjloop.c against
+    the mujoco package's library), "python" from Python, "auto" (default) in C when its headers and library
+    are found, else from Python after one line on stderr saying why."""
     from ..codegen import codegen
     from ..control import runtime_inputs
     from ..sim.metrics import event_summary, final_errors
@@ -59,6 +69,8 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     from ..spec import Spec, load_spec
     if plant not in PLANTS:
         raise SpecError(f"unknown plant {plant!r}: expected one of {', '.join(PLANTS)}", key="--plant")
+    if loop not in LOOPS:
+        raise SpecError(f"unknown loop {loop!r}: expected one of {', '.join(LOOPS)}", key="--loop")
     if not isinstance(spec, Spec):
         spec = load_spec(Path(spec), overrides)
     elif overrides:
@@ -74,8 +86,18 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     every = max(1, int(round(s.trigger_period / s.h))) if s.trigger_period else 1   # periodic evaluation
     h, T = s.h, s.t_end
     pl = build_plant(spec, h, regularize)
-    say = (lambda m: print(f"elgen: {m}", file=sys.stderr, flush=True)) if progress else None
+    say = _say if progress else None
     b = build if build is not None else codegen(spec, out=codegen_dir, say=say)
+    lib, why = None, None
+    if loop != "python":
+        from .mujoco_loop import LoopUnavailable, loop_library
+        try:
+            lib = loop_library(codegen_dir, mujoco)
+        except LoopUnavailable as exc:
+            if loop == "c":
+                raise SpecError(f"the MuJoCo C loop is not available: {exc}", key="--loop") from None
+            why = str(exc)
+            _say(f"the MuJoCo C loop is not available ({why}); stepping MuJoCo from Python instead")
     if spec.mixed:
         from ..control.inputs import fleet_inputs
         ri = fleet_inputs(spec, b.laws)
@@ -84,7 +106,7 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
         law = b.law
         ri = runtime_inputs(spec, law)
     nx_max = ri.x0.shape[1]
-    n, p, nc, nm = spec.n, law.p, nx_max - 2 * law.p, law.nm
+    n, p = spec.n, law.p
     fleet = Fleet(b, ri, spec.network.csr(), mode="sampled")
     m_change = _m_change(spec, pl, ri.x0[:, :p], ri)
     d = pl.data
@@ -94,27 +116,79 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     mujoco.mj_forward(pl.model, d)
     nsteps = int(math.ceil(T / h - 1e-9))
     stride = max(1, int(round(s.out_dt / h)))
+    args = dict(nsteps=nsteps, stride=stride, every=every, h=h, t_end=T, bound=s.divergence_bound,
+                zeno_events=s.zeno_events, max_events=s.max_events, nx=nx_max)
+    report = (lambda t: _say(f"cosim t = {t:.4g} / {T:g} s")) if progress else None
+    if lib is not None:
+        from .mujoco_loop import run_c
+        r = run_c(lib, pl, fleet, progress=report, **args)
+    else:
+        r = _python_loop(mujoco, pl, fleet, progress=report, **args)
+    nc = nx_max - 2 * p
+    X_final = np.empty((n, nx_max))
+    X_final[:, :p], X_final[:, p:2 * p] = pl.q, pl.dq
+    if nc:
+        X_final[:, 2 * p:] = fleet.internal()
+    evs = event_summary(r.ev_agent, r.ev_time, r.ev_step, n, h=h)
+    pos, vel = final_errors(X_final, ri.q0, p)
+    tol = spec.simulation.consensus_tol
+    from ..sim.metrics import consensus_time
+    summary = {
+        "spec": spec.name, "controller": law.controller, "trigger": law.trigger_kind, "method": "rk4", "step": h,
+        "t_end": T, "n_agents": n, "dof": p, "events": evs,
+        "final": {"max_position_error": pos, "max_velocity": vel},
+        "status": r.status, "converged": bool(r.status == "ok" and pos < tol and vel < tol),
+        "steps": r.steps, "wall_time_s": r.wall_s, "build_time_s": b.build_time_s, "elgen_version": __version__,
+        "plant": "mujoco", "mujoco_version": mujoco.__version__,
+        "loop": "c" if lib is not None else "python",
+        "loop_note": ("MuJoCo and the controller API stepped in C (elgen_mjloop.c against the mujoco package's "
+                      "libmujoco)") if lib is not None else (f"stepped from Python: {why}" if why else
+                                                             "stepped from Python (as asked)"),
+        "plant_settings": {"integrator": "RK4", "timestep": h,
+                           "gravity": [0.0, 0.0, -float(spec.groups[0].agent_spec.gravity)],
+                           "constraints": "off (no contacts, no joint limits)",
+                           "armature": "from the spec" if any(nm_.startswith("armature") for g in spec.groups
+                                                               for nm_ in spec.group_model(g).param_names) else "none",
+                           "model": "plant.xml"},
+        "inertia_regularization": {"added": regularize if pl.regularized else 0.0, "bodies": pl.regularized,
+                                   "M_difference": m_change},
+        "controller_states": "Heun over each step (elgen_controller.h, sampled mode)" if nc else "none",
+        "consensus_time": consensus_time(r.t, r.x[:, :, :p], r.x[:, :, p:2 * p], ri.q0, tol),
+        "message": r.message, "t_final": r.t_final, "status_agent": r.status_agent, "status_time": r.status_time,
+        "rejected_steps": 0, "output_step": stride * h, "consensus_tol": tol, "rtol": None, "atol": None,
+        "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    mem_final = fleet.memory() if law.nm else np.zeros((n, 0))
+    return SimResult(layout=dict(b.layout), t=r.t, x=r.x, tau=r.tau, memory=r.mem, events_agent=r.ev_agent,
+                     events_time=r.ev_time, events_step=r.ev_step, q0=ri.q0, par=ri.par, gains=ri.gains,
+                     csr=spec.network.csr(), x_final=X_final, tau_final=fleet.tau.copy(), memory_final=mem_final,
+                     summary=summary, spec_data=spec.data, agent_dir=str(spec.agent_dir),
+                     extra_files={"plant.xml": pl.xml})
+
+
+def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, zeno_events, max_events, nx,
+                 progress=None):
+    """MuJoCo's mj_step and the controllers' step from Python (the arithmetic of elgen_mjloop.c)."""
+    from .mujoco_loop import LoopRun
+    n, p, nm, nc = fleet.n, fleet.p, fleet.nm, nx - 2 * fleet.p
+    d, model, T = pl.data, pl.model, t_end
     cap = nsteps // stride + 3
-    t_buf, x_buf = np.empty(cap), np.empty((cap, n, nx_max))
+    t_buf, x_buf = np.empty(cap), np.empty((cap, n, nx))
     tau_buf, mem_buf = np.empty((cap, n, p)), np.empty((cap, n, nm))
     ev_agent, ev_time, ev_step = [], [], []
     status, message, status_agent, status_time = "ok", "", None, None
     run_len, last_step = np.zeros(n, int), np.full(n, -10)
-
-    def state_now() -> np.ndarray:
-        X = np.empty((n, nx_max))
-        X[:, :p], X[:, p:2 * p] = pl.q, pl.dq
-        if nc:
-            X[:, 2 * p:] = fleet.internal()
-        return X
-
     rows = [0]
 
     def record(t):
         r = rows[0]
         if r >= cap:
             return
-        t_buf[r], x_buf[r], tau_buf[r] = t, state_now(), fleet.tau
+        t_buf[r], tau_buf[r] = t, fleet.tau
+        x_buf[r, :, :p], x_buf[r, :, p:2 * p] = pl.q, pl.dq
+        if nc:
+            x_buf[r, :, 2 * p:] = fleet.internal()
         if nm:
             mem_buf[r] = fleet.memory()
         rows[0] += 1
@@ -127,10 +201,9 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
         ev_agent.append(i); ev_time.append(0.0); ev_step.append(0)
     record(0.0)
     t, k = 0.0, 0
-    bound = s.divergence_bound
     applied, tau_flat = d.qfrc_applied, tau.reshape(-1)
     q_prev, dq_prev = d.qpos.copy(), d.qvel.copy()
-    mj_step, model = mujoco.mj_step, pl.model
+    mj_step = mujoco.mj_step
     while k < nsteps:
         t_next = T if k + 1 == nsteps else (k + 1) * h
         model.opt.timestep = t_next - t
@@ -155,10 +228,14 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
             break
         if ev.any():
             for i in np.nonzero(ev)[0].tolist():
+                if len(ev_agent) >= max_events:
+                    status, status_agent, status_time = "event_limit", i + 1, t
+                    message = f"event log full: max_events = {max_events} reached at t = {t:.9g}"
+                    break
                 ev_agent.append(i); ev_time.append(t); ev_step.append(k)
                 run_len[i] = run_len[i] + 1 if last_step[i] == k - 1 else 0
                 last_step[i] = k
-                if run_len[i] >= s.zeno_events:
+                if run_len[i] >= zeno_events:
                     status, status_agent, status_time = "zeno_suspected", i + 1, t
                     message = (f"agent {i + 1}: an event at each of the last {run_len[i] + 1} steps (dense "
                                f"triggering) at t = {t:.9g}")
@@ -166,46 +243,16 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
                 break
         if k % stride == 0 and k != nsteps:
             record(t)
-        if progress and time.perf_counter() - last_print > 5.0:
+        if progress is not None and time.perf_counter() - last_print > 5.0:
             last_print = time.perf_counter()
-            print(f"elgen: cosim t = {t:.4g} / {T:g} s", file=sys.stderr, flush=True)
+            progress(t)
     wall = time.perf_counter() - wall0
     record(t)
     N = rows[0]
-    X_final = state_now()
-    ev_agent_a = np.asarray(ev_agent, np.int64)
-    ev_time_a, ev_step_a = np.asarray(ev_time, float), np.asarray(ev_step, np.int64)
-    evs = event_summary(ev_agent_a, ev_time_a, ev_step_a, n, h=h)
-    pos, vel = final_errors(X_final, ri.q0, p)
-    tol = spec.simulation.consensus_tol
-    from ..sim.metrics import consensus_time
-    summary = {
-        "spec": spec.name, "controller": law.controller, "trigger": law.trigger_kind, "method": "rk4", "step": h,
-        "t_end": T, "n_agents": n, "dof": p, "events": evs,
-        "final": {"max_position_error": pos, "max_velocity": vel},
-        "status": status, "converged": bool(status == "ok" and pos < tol and vel < tol),
-        "steps": k, "wall_time_s": wall, "build_time_s": b.build_time_s, "elgen_version": __version__,
-        "plant": "mujoco", "mujoco_version": mujoco.__version__,
-        "plant_settings": {"integrator": "RK4", "timestep": h,
-                           "gravity": [0.0, 0.0, -float(spec.groups[0].agent_spec.gravity)],
-                           "constraints": "off (no contacts, no joint limits)",
-                           "armature": "from the spec" if any(nm_.startswith("armature") for g in spec.groups
-                                                               for nm_ in spec.group_model(g).param_names) else "none"},
-        "inertia_regularization": {"added": regularize if pl.regularized else 0.0, "bodies": pl.regularized,
-                                   "M_difference": m_change},
-        "controller_states": "Heun over each step (elgen_controller.h, sampled mode)" if nc else "none",
-        "consensus_time": consensus_time(t_buf[:N], x_buf[:N, :, :p], x_buf[:N, :, p:2 * p], ri.q0, tol),
-        "message": message, "t_final": t, "status_agent": status_agent, "status_time": status_time,
-        "rejected_steps": 0, "output_step": stride * h, "consensus_tol": tol, "rtol": None, "atol": None,
-        "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
-    mem_final = fleet.memory() if nm else np.zeros((n, 0))
-    return SimResult(layout=dict(b.layout), t=t_buf[:N].copy(), x=x_buf[:N].copy(), tau=tau_buf[:N].copy(),
-                     memory=mem_buf[:N].copy(), events_agent=ev_agent_a, events_time=ev_time_a, events_step=ev_step_a,
-                     q0=ri.q0, par=ri.par, gains=ri.gains, csr=spec.network.csr(), x_final=X_final,
-                     tau_final=fleet.tau.copy(), memory_final=mem_final, summary=summary, spec_data=spec.data,
-                     agent_dir=str(spec.agent_dir))
+    return LoopRun(t=t_buf[:N].copy(), x=x_buf[:N].copy(), tau=tau_buf[:N].copy(), mem=mem_buf[:N].copy(),
+                   ev_agent=np.asarray(ev_agent, np.int64), ev_time=np.asarray(ev_time, float),
+                   ev_step=np.asarray(ev_step, np.int64), steps=k, t_final=t, status=status, message=message,
+                   status_agent=status_agent, status_time=status_time, wall_s=wall)
 
 
 def _laws(spec, build):

@@ -13,11 +13,13 @@ Measures, in one process:
      rk4 (h = 5e-5) and dopri5 (the spec's tolerances) against a dopri5 reference at rtol 1e-12;
   7. the cold build of a 7-DOF Franka Panda (specs/agents/panda.urdf, tip panda_link8);
   8. the command line: `elgen --help` and `elgen simulate sim2_directed.toml --t-end 0.01` (default
-     plots, warm cache), median of 5 fresh processes.
+     plots, warm cache), median of 5 fresh processes;
+  9. five UR5e with MuJoCo as the plant: elgen cosim's C loop against MuJoCo's own stepping of plant.xml with
+     τ held (bench_mujoco.py), and the Python loop.
 Prints a table and writes JSON. Targets: (1) well under 1 s, (2) >= 100x, (3) flat within 1.5x from
 n = 100 to n = 10 000, (4) cached well under 1 s, cold a few seconds,
 (6) dopri5 at >= 10x fewer RHS evaluations for an equal or smaller event-time error, (7) <= 5 s,
-(8) --help <= 0.3 s, the short simulation <= 1.0 s.
+(8) --help <= 0.3 s, the short simulation <= 1.0 s, (9) C loop <= 1.3x MuJoCo's own stepping.
 """
 from __future__ import annotations
 
@@ -146,6 +148,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     results["cli"] = cli_timings()
     from .bench_fleet import measure as measure_fleet
     results["mixed_fleet"] = {str(k): v for k, v in measure_fleet(quick=len(sizes) < 4).items()}
+    results["mujoco"] = mujoco_line(quick=len(sizes) < 4)
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
     results["targets"] = {
@@ -160,10 +163,27 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
         "panda_cold_build_under_5s": results["panda"]["cold_s"] <= 5.0,
         "help_under_0.3s": results["cli"]["help_s"] <= 0.3,
         "short_simulate_under_1s": results["cli"]["simulate_s"] <= 1.0,
+        "mujoco_c_loop_within_1.3x": (results["mujoco"]["c_over_mujoco"] <= 1.3
+                                      and results["mujoco"]["loop"] == "c") if "c_over_mujoco" in results["mujoco"]
+                                     else None,
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
     return results
+
+
+def mujoco_line(quick: bool = False) -> dict:
+    """Five UR5e in MuJoCo: elgen's C loop and Python loop against MuJoCo's own stepping (bench_mujoco.py)."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {"skipped": "the mujoco package is not installed"}
+    from ..cosim.mujoco_loop import LoopUnavailable
+    from .bench_mujoco import measure
+    try:
+        return measure(t_end=0.5 if quick else 3.0)
+    except LoopUnavailable as exc:
+        return {"skipped": f"the MuJoCo C loop is not available: {exc}"}
 
 
 def urdf_forward_dynamics(repeat: int, n_states: int = 20000) -> dict:
@@ -340,6 +360,9 @@ def print_table(r: dict) -> None:
     from .bench_fleet import table as fleet_table
     mf = {(int(k) if k.isdigit() else k): v for k, v in r["mixed_fleet"].items()}
     print("\n" + "\n".join(fleet_table(mf)))
+    from .bench_mujoco import line as mujoco_text
+    mj = r["mujoco"]
+    print("\n" + (mujoco_text(mj) if "skipped" not in mj else f"MuJoCo plant: skipped ({mj['skipped']})"))
     t = r["targets"]
     print(f"\nflatness n = 100 .. 10 000: max/min = {t['flatness_ratio']:.2f} (target <= 1.5)")
     print("targets: " + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t.items() if isinstance(v, bool)))

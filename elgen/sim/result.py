@@ -7,6 +7,7 @@ Run folder (written atomically: a temporary folder renamed into place)::
     events.csv        agent,time,step[,group] — every event in time order, t = 0 included (agent 1-based;
                       the follower's group when the spec has [[followers]] groups)
     spec.json         the merged spec data (agent inlined, overrides applied): SimResult.spec() rebuilds it
+    plant.xml         elgen cosim --plant mujoco: the MuJoCo model (MJCF) that ran
     *.png             overview (the paper's layout for small networks, the network-level picture for large
                       ones: elgen.sim.plots); coordinates, velocities, mu, theta_hat, events as chosen
 
@@ -59,6 +60,8 @@ class SimResult:
     folder: Path | None = None
     events_delivery: np.ndarray | None = None   # with a [network.link]: when each event's update took effect
                                                 # (NaN: lost); None without a link
+    extra_files: dict | None = field(default=None, repr=False)   # {file name: text} saved beside the others
+                                                                 # (elgen cosim: the MuJoCo model, plant.xml)
 
     # -- shapes and views ---------------------------------------------------------------------
     @property
@@ -277,6 +280,8 @@ class SimResult:
                     out.writerow(row)
             meta = {"layout": self.layout, "spec_data": self.spec_data, "agent_dir": self.agent_dir}
             (tmp / "spec.json").write_text(json.dumps(jsonable(meta), indent=1) + "\n")
+            for name, text in (self.extra_files or {}).items():
+                (tmp / Path(name).name).write_text(text)
             if which != "none" and plot_worker is None:
                 from .plots import save_plots
                 save_plots(self, tmp, which)
