@@ -47,11 +47,27 @@ def test_unity_library_compiles_without_warnings(build):
 
 
 def test_mixed_fleet_library_compiles_without_warnings():
-    """A mixed build's unity file (per-structure fast paths, the switch dispatch, packed offsets)."""
+    """A mixed build's unity file (per-structure fast paths, the switch dispatch, packed offsets) and its SIMD
+    units."""
     from conftest import ROOT
     mixed = elgen.codegen(elgen.load_spec(ROOT / "specs" / "examples" / "mixed_fleet_2dof.toml"))
     proc = _cc(mixed, "elgen_lib.c", ["-Wno-unused-parameter"])
     assert proc.returncode == 0, proc.stderr
+    _simd_units_compile(mixed)
+
+
+def _simd_units_compile(build):
+    from elgen.codegen.simd import ISAS, SIMD_SOURCE
+    if not (build.folder / f"{SIMD_SOURCE}_kernels.c").is_file():
+        pytest.skip("no SIMD form on this machine")
+    for isa, (_, flags) in ISAS.items():
+        proc = _cc(build, f"{SIMD_SOURCE}_{isa}.c", ["-Wpedantic", "-Wno-unused-parameter", *flags])
+        assert proc.returncode == 0, f"{isa}:\n{proc.stderr}"
+
+
+def test_simd_units_compile_without_warnings(build):
+    """The generated SIMD kernels and group functions (GCC vector extensions), per instruction set."""
+    _simd_units_compile(build)
 
 
 def test_driver_check_program(build, tmp_path):

@@ -28,6 +28,14 @@ def register(sub) -> None:
                         "(also coordinates, velocities, mu, theta_hat and events as figures of their own), none")
     p.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures (= --plots none)")
     p.add_argument("--json", action="store_true", help="print summary.json instead of the tables")
+    p.add_argument("--simd", choices=("auto", "avx512", "avx2", "off"), default=None,
+                   help="the SIMD form of the fast path: auto (default, or $ELGEN_SIMD): the widest instruction set "
+                        "the CPU runs, W followers at once; avx2: at most AVX2 (4 lanes); off: one follower at a time. "
+                        "The run is the same bit for bit")
+    p.add_argument("--threads", metavar="N", default=None,
+                   help="split the followers over N threads within each step (a number, or auto: the CPUs this "
+                        "process may use; default 1, or $ELGEN_THREADS); only above the size where it pays, "
+                        "the same run bit for bit")
     p.set_defaults(run=run)
 
 
@@ -61,6 +69,11 @@ def report(s: dict, as_json: bool = False) -> None:
           f"max ||dq_i|| = {_fmt(s['final']['max_velocity'])} at t = {_fmt(s['t_final'])}; "
           f"converged (< {s['consensus_tol']:g}): {'yes' if s['converged'] else 'no'}")
     print(f"status: {s['status']}" + (f" ({s['message']})" if s["message"] else ""))
+    ex = s.get("execution")
+    if ex:
+        form = {"simd": f"the SIMD form ({ex['simd_isa']}, {ex['simd_lanes']} lanes)", "fast": "the scalar fast path",
+                "general": "the general functions"}[ex["form"]]
+        print(f"executed with {form} on {ex['threads']} thread{'s' if ex['threads'] != 1 else ''}")
 
 
 def exit_code(s: dict, folder, command: str = "simulate") -> int:
@@ -81,11 +94,14 @@ def run(args) -> int:
         from ..codegen import codegen, root_folder
         from ..errors import SpecError
         from ..sim import simulate
+        from ..sim.execution import Execution
+        how = Execution.resolve(args.simd, args.threads)          # bad values: exit 2 before building
         spec = load(args)
         if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
             raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
         b = codegen(spec, out=args.codegen_dir, say=say, with_law=False)
-        res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True)
+        res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True, simd=how.simd_name,
+                       threads=how.threads)
         folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
         report(res.summary, args.json)        # the run's own report first; the figures take longer
         sys.stdout.flush()

@@ -52,9 +52,11 @@ from .cache import DEFAULT_ROOT, ENV_ROOT, root_folder  # noqa: F401  (root_fold
 from .compiler import CFLAGS, Compiler, find_compiler, model_cflags
 from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_block, fast_functions, rhs_uses_sums,
                        structure_prefix, structures_header, work_sizes, write_sources)
+from .simd import ISAS, SIMD_SOURCE, NotVectorizable, isa_unit, simd_source
 
-CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_controller.h", "elgen_controller.c")
-ABI_VERSION = 6
+CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_controller.h", "elgen_controller.c",
+              "elgen_simd.h")
+ABI_VERSION = 7
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
 _LOADED: dict[str, ctypes.CDLL] = {}
 
@@ -109,9 +111,10 @@ def _csrc(name: str) -> str:
     return resources.files("elgen.codegen").joinpath("csrc", name).read_text(encoding="utf-8")
 
 
-def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = "") -> str:
+def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = "", simd_c: str = "") -> str:
     h = hashlib.sha256()
     parts = {"agent_c": agent_c, "model_c": model_c, "model_cflags": list(_model_flags(compiler, model_c)),
+             "simd_c": simd_c, "simd_isas": {k: list(v[1]) for k, v in ISAS.items()} if simd_c else {},
              "layout": layout, "elgen": __version__, "casadi": ca.__version__,
              "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT,
              "csrc": {f: _csrc(f) for f in (*CSRC_FILES, "elgen.h.in")}}
@@ -322,9 +325,23 @@ def _found(spec, law, folder: Path, meta: dict, t0: float, laws: tuple = ()) -> 
                  laws=laws)
 
 
+def _simd_form(fns: list, prefixes: list[str], mixed: bool) -> tuple[str, dict]:
+    """(elgen_simd_kernels.c, what build.json records) of the fast functions: "" and why not when there is none."""
+    import platform
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return "", {"none": f"SIMD form for x86-64 only (this machine: {platform.machine()})"}
+    try:
+        text, info = simd_source(fns, prefixes, mixed)
+    except NotVectorizable as exc:
+        return "", {"none": str(exc)}
+    return text, {"isas": {k: {"lanes": v[0], "cflags": list(v[1])} for k, v in ISAS.items()}, "functions": info,
+                  "chosen": "at run time from the CPU (elgen_simd.h): the widest it runs, else the scalar fast path"}
+
+
 def _fast_path(spec, laws, agents, specialize: bool) -> tuple[list, str, dict]:
     """(fast functions, their C block, what build.json records) of a build: one structure, or each
-    structure of a mixed build (elgen_s<k>_rhs_fast, ...)."""
+    structure of a mixed build (elgen_s<k>_rhs_fast, ...). build.json's record holds the SIMD form's
+    ("simd") and the C text of its kernels ("simd_source", taken out before it is written)."""
     if not specialize:
         return [], "", {"none": "not asked for (specialize=False)"}
     sizes = [law.rhs.n_instructions() + law.hold.n_instructions() + law.trigger.n_instructions() for law in laws]
@@ -339,7 +356,10 @@ def _fast_path(spec, laws, agents, specialize: bool) -> tuple[list, str, dict]:
         fns += f
         per.append({"zero_parameters": [agent.param_names[j] for j in sorted(zero)], "functions": counts})
     info = per[0] if len(laws) == 1 else {"structures": [dict(p, agent=a.name) for p, a in zip(per, agents)]}
-    return fns, fast_block(zeros, [law.npar for law in laws], fns, prefixes), info
+    block = fast_block(zeros, [law.npar for law in laws], fns, prefixes)
+    simd_c, info["simd"] = _simd_form(fns, prefixes, len(laws) > 1)
+    info["simd_source"] = simd_c
+    return fns, block, info
 
 
 def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: bool = True,
@@ -367,6 +387,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
     law = None if spec.mixed else laws[0]
     layout = build_layout(spec, laws)
     fast, fast_c, fast_info = _fast_path(spec, laws, agents, specialize)
+    simd_c = fast_info.pop("simd_source", "")
     tmp, why = _work_folder(root)
     build_root = root
     if tmp is None:
@@ -379,7 +400,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
         write_sources(list(laws), agents, str(tmp), fast, fast_c)
         agent_c = (tmp / f"{AGENT_SOURCE}.c").read_text()
         model_c = (tmp / f"{MODEL_SOURCE}.c").read_text()
-        digest = content_hash(agent_c, layout, compiler, model_c)
+        digest = content_hash(agent_c, layout, compiler, model_c, simd_c)
         sname = safe_name(spec.name)
         entry = f"{sname}-{digest}"
         meta, _ = cache.verify(root / entry, digest)
@@ -399,7 +420,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
                 _tell(say, f"the cached build {folder} is damaged ({problem}); rebuilding it")
             elif say is not None:
                 say(f"compiling {entry} with {compiler.command[0]} (not cached yet; a few seconds)")
-            meta = _compile(spec, laws, agents, layout, compiler, tmp, digest, sname, fast_info)
+            meta = _compile(spec, laws, agents, layout, compiler, tmp, digest, sname, fast_info, simd_c)
             cache.replace_folder(tmp, folder)
             tmp = None
             cache.touch_last_used(folder)
@@ -415,28 +436,38 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
 
 
 def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, digest: str, sname: str,
-             fast_info: dict | None = None) -> dict:
+             fast_info: dict | None = None, simd_c: str = "") -> dict:
     for f in CSRC_FILES:
         (tmp / f).write_text(_csrc(f))
     (tmp / "elgen.h").write_text(_header(spec, laws, digest))
     if len(laws) > 1:
         (tmp / "elgen_structures.h").write_text(structures_header(laws, agents))
+    simd_on = ("/* the SIMD form (elgen_simd.h): elgen_simd_<isa>.c, compiled beside it; a unity file without this\n"
+               "   line (an FMU's) runs the scalar fast path */\n#define ELGEN_SIMD_FORM 1\n") if simd_c else ""
     (tmp / "elgen_lib.c").write_text(
         "/* The driver's translation unit: the generated functions it calls and the driver, so the compiler can\n"
         f"   inline them. The other generated functions are in {MODEL_SOURCE}.c, compiled beside it. */\n"
-        f'#include "{AGENT_SOURCE}.c"\n#include "elgen_driver.c"\n#include "elgen_controller.c"\n')
+        + simd_on + f'#include "{AGENT_SOURCE}.c"\n#include "elgen_driver.c"\n#include "elgen_controller.c"\n')
     lib = f"libelgen_{sname}_{digest}.so"
     (tmp / "example_data.h").write_text(example_data(spec, laws))
     (tmp / "example_main.c").write_text(_csrc("example_main.c"))
+    simd_units = []
+    if simd_c:                                   # the SIMD form: one unit per instruction set
+        (tmp / f"{SIMD_SOURCE}_kernels.c").write_text(simd_c)
+        for isa, (_, flags) in ISAS.items():
+            (tmp / f"{SIMD_SOURCE}_{isa}.c").write_text(isa_unit(isa))
+            simd_units.append((f"{SIMD_SOURCE}_{isa}.c", tuple(compiler.cflags) + flags))
+    simd_make = "".join(f"\t$(CC) {' '.join(fl)} -c -o {Path(u).stem}.o {u}\n" for u, fl in simd_units)
+    simd_objs = "".join(f" {Path(u).stem}.o" for u, _ in simd_units)
     (tmp / "Makefile").write_text(Template(_csrc("Makefile.in")).substitute(
         cc=" ".join(compiler.command), lib=lib, cflags=" ".join(compiler.cflags), model=MODEL_SOURCE,
         model_cflags=" ".join(_model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())),
         extra=" ".join(compiler.cflags[len(CFLAGS):]) if compiler.cflags[:len(CFLAGS)] == CFLAGS else "",
-        ldflags=" ".join(compiler.ldflags)))
+        ldflags=" ".join(compiler.ldflags), simd_compile=simd_make, simd_objects=simd_objs))
     t0 = time.perf_counter()
     model_flags = _model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())
-    log = compiler.compile_units([("elgen_lib.c", compiler.cflags), (f"{MODEL_SOURCE}.c", model_flags)], lib,
-                                 cwd=str(tmp))
+    log = compiler.compile_units([("elgen_lib.c", compiler.cflags), (f"{MODEL_SOURCE}.c", model_flags), *simd_units],
+                                 lib, cwd=str(tmp))
     compile_s = time.perf_counter() - t0
     (tmp / "build.log").write_text(log)
     meta = {"name": spec.name, "hash": digest, "library": lib, "layout": layout, "elgen_version": __version__,

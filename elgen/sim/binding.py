@@ -50,6 +50,12 @@ class Result(ctypes.Structure):
                 ("message", ctypes.c_char * 256)]
 
 
+class Exec(ctypes.Structure):
+    """elgen_exec of elgen_api.h: how a run is executed (the SIMD form, threads) and what ran."""
+    _fields_ = [("simd", c_int), ("threads", c_int), ("min_agents", c_int), ("simd_lanes", c_int),
+                ("threads_used", c_int), ("simd_isa", ctypes.c_char * 16), ("note", ctypes.c_char * 128)]
+
+
 @dataclass
 class Settings:
     """Numbers of the run (from SimulationSpec, with method / t_end resolved)."""
@@ -106,6 +112,10 @@ class RawRun:
     message: str
     wall_time_s: float
     fast_path: bool = False      # the run took the build's fast path (elgen/codegen/specialize.py)
+    simd_lanes: int = 0          # the SIMD form's lanes (0: scalar)
+    simd_isa: str = ""
+    threads: int = 1
+    exec_note: str = ""
 
 
 def _ptr(a: np.ndarray, kind):
@@ -127,9 +137,11 @@ def _unpack(flat: np.ndarray, widths: np.ndarray, width: int) -> np.ndarray:
 
 
 def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
-        progress: Callable[[float, float], None] | None = None, fleet=None) -> RawRun:
+        progress: Callable[[float, float], None] | None = None, fleet=None, simd: int = -1, threads: int = 1,
+        min_agents: int = 0) -> RawRun:
     """Run one simulation in the compiled library ``lib``. ``fleet``: the FleetInputs of a mixed build
-    (x0, par, gains are then its padded rows; the state output comes back padded with NaN)."""
+    (x0, par, gains are then its padded rows; the state output comes back padded with NaN). ``simd``,
+    ``threads``, ``min_agents``: elgen_exec's (elgen/sim/execution.py; the results do not depend on them)."""
     n, p, nx, nm = x0.shape[0], sizes["p"], sizes["nx"], sizes["nm"]
     structure = None
     if fleet is not None:
@@ -173,8 +185,9 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  ev_agent=_ptr(ev_agent, P_int), ev_time=_ptr(ev_time, P_dbl), ev_step=_ptr(ev_step, P_int),
                  ev_delivery=_ptr(ev_delivery, P_dbl) if ev_delivery is not None else None,
                  x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl))
-    fn = lib.elgen_simulate
-    fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result)]
+    ex = Exec(simd=int(simd), threads=int(threads), min_agents=int(min_agents))
+    fn = lib.elgen_simulate_ex
+    fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result), ctypes.POINTER(Exec)]
     fn.restype = ctypes.c_int
 
     t0 = time.perf_counter()
@@ -182,7 +195,7 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
 
     def work():
         try:
-            fn(ctypes.byref(pb), ctypes.byref(res))
+            fn(ctypes.byref(pb), ctypes.byref(res), ctypes.byref(ex))
         finally:
             done.set()
 
@@ -216,4 +229,5 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   x_final=x_final, tau_final=tau_final, mem_final=mem_final[:, :nm].copy(), steps=int(res.steps),
                   rejected=int(res.rejected), t_final=float(res.t_final), status=status,
                   status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
-                  wall_time_s=wall, fast_path=bool(res.fast_path))
+                  wall_time_s=wall, fast_path=bool(res.fast_path), simd_lanes=int(ex.simd_lanes),
+                  simd_isa=ex.simd_isa.decode(), threads=int(ex.threads_used), exec_note=ex.note.decode(errors="replace"))

@@ -12,6 +12,7 @@ from .._version import __version__
 from ..control import runtime_inputs
 from ..errors import SpecError
 from .binding import Settings, run
+from .execution import summary as execution_summary
 from .metrics import event_summary, final_errors
 from .result import SimResult
 
@@ -89,14 +90,19 @@ def stderr_progress(t_end: float) -> Callable[[float, float], None]:
 
 def simulate(spec, method: str | None = None, t_end: float | None = None, *,
              codegen_dir: str | os.PathLike | None = None, overrides=None,
-             progress: bool | Callable[[float, float], None] | None = None, build=None) -> SimResult:
+             progress: bool | Callable[[float, float], None] | None = None, build=None, simd: str | None = None,
+             threads: int | str | None = None) -> SimResult:
     """Simulate ``spec`` (a Spec or a path to one) with the compiled driver.
 
     ``method`` / ``t_end`` override the spec's; ``overrides`` are ``--set``-style dotted keys;
     ``codegen_dir`` is the root folder of the builds (default $ELGEN_CODEGEN_DIR or ./codegen_out);
     ``build`` reuses an ``elgen.codegen`` result; ``progress=True`` prints a progress line on stderr for
     runs longer than a few seconds (or pass a callable ``f(t, wall_s)``). The result's ``status`` says how
-    the run ended (it does not raise for diverged / zeno_suspected / limits); save it with ``.save(dir)``."""
+    the run ended (it does not raise for diverged / zeno_suspected / limits); save it with ``.save(dir)``.
+    ``simd`` ("auto", "avx2", "off"; $ELGEN_SIMD) and ``threads`` (a number or "auto"; $ELGEN_THREADS) say how
+    the driver executes it (elgen/sim/execution.py); the run is the same bit for bit either way."""
+    from .execution import Execution
+    how = Execution.resolve(simd, threads, simd_key="simd", threads_key="threads")
     from ..codegen import codegen
     from ..spec import Spec, load_spec
     if not isinstance(spec, Spec):
@@ -121,7 +127,8 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         sizes = law.sizes()
     lib = b.load()
     show = stderr_progress(s.t_end) if progress is True else (progress or None)
-    raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet)
+    raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet,
+              simd=how.simd, threads=how.threads)
     if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= show.after:
         sys.stderr.write("\n")
     p = law.p
@@ -144,6 +151,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         "rtol": s.rtol if s.method == "dopri5" else None, "atol": s.atol if s.method == "dopri5" else None,
         "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
         "fast_path": raw.fast_path,
+        "execution": execution_summary(raw, how),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     from .metrics import consensus_time

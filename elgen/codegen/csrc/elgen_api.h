@@ -44,7 +44,7 @@ typedef struct {
   elgen_work_fn rhs_work, hold_work, trigger_work, ctrl_rate_work;
 } elgen_structure;
 
-#define ELGEN_ABI_VERSION 6
+#define ELGEN_ABI_VERSION 7
 
 /* methods */
 #define ELGEN_RK4 0
@@ -142,11 +142,27 @@ typedef struct {
   char message[256];
 } elgen_result;
 
+/* How a run is executed; the results do not depend on it (bit for bit). Fields marked "out" are written by
+   elgen_simulate_ex. */
+typedef struct {
+  elgen_int simd;            /* the SIMD form of the fast path (elgen_simd.h): -1 the widest instruction set the
+                                CPU runs (the default), 0 off, 4 at most 4 lanes (AVX2), 8 at most 8 (AVX-512F) */
+  elgen_int threads;         /* followers partitioned over this many threads within each step (<= 1: one) */
+  elgen_int min_agents;      /* threads only when every thread gets at least this many followers (0: the
+                                library's default, ELGEN_THREADS_MIN_AGENTS) */
+  elgen_int simd_lanes;      /* out: lanes of the SIMD form that ran, 0 scalar */
+  elgen_int threads_used;    /* out */
+  char simd_isa[16];         /* out: "avx512", "avx2" or "" */
+  char note[128];            /* out: what ran, or why the SIMD form or the threads did not */
+} elgen_exec;
+
 int elgen_abi_version(void);
 /* out[0..5] = p, nx, nm, npar, nk, nw (mixed builds: the largest nx, npar, nk of the structures) */
 void elgen_sizes(elgen_int* out);
 /* returns the status; res->message explains a non-zero status */
 int elgen_simulate(const elgen_problem* pb, elgen_result* res);
+/* the same, executed as ex says (NULL: the defaults, as elgen_simulate) */
+int elgen_simulate_ex(const elgen_problem* pb, elgen_result* res, elgen_exec* ex);
 
 /* elgen_stepper: the rk4 run of elgen_simulate advanced in pieces, for co-simulation masters (the
  * network FMU). The same arithmetic as elgen_simulate with the same problem: after advancing to step

@@ -137,6 +137,7 @@ typedef struct {
   double *pc_rhs, *pc_hold, *pc_trigger;   /* their parameter values per follower (at PCO(i, name)) */
   time_share_t tt_rhs, tt_trigger;  /* their time-only values (at TTO(i, name)) */
   elgen_int *pcoff_rhs, *pcoff_hold, *pcoff_trigger, *ttoff_rhs, *ttoff_trigger;   /* (n) mixed builds */
+  struct simd_ws* simd;             /* the SIMD form of this run (elgen_driver_simd.c), NULL: scalar */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -248,9 +249,23 @@ static void all_sums(ws_t* ws, const double* X) {
   for (elgen_int i = 0; i < ws->n; ++i) neighbour_sums(ws, X, i, ws->sq + i * P, ws->sv + i * P);
 }
 
+/* the SIMD form (elgen_driver_simd.c): a build with elgen_simd_<isa>.c units, on x86-64 */
+#if FAST_PATH && defined(ELGEN_SIMD_FORM) && defined(__x86_64__)
+#define SIMD_FORM 1
+#else
+#define SIMD_FORM 0
+#endif
+#if ELGEN_MIXED
+#define XOFFS(ws) ((ws)->xoff)
+#else
+#define XOFFS(ws) ((const elgen_int*)NULL)
+#endif
+#include "elgen_driver_simd.c"
+
 /* Xdot = F(X, t) with the held inputs */
 static void network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   double sq[P] = {0.0}, sv[P] = {0.0};
+  if (ws->simd) { simd_network_rhs(ws, X, t, Xdot); return; }
   for (elgen_int i = 0; i < ws->n; ++i) {
 #if ELGEN_RHS_SUMS
     neighbour_sums(ws, X, i, sq, sv);
@@ -513,14 +528,18 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
   double t_next = (k + 1 == nsteps) ? pb->t_end : (double)(k + 1) * h;
   double hk = t_next - t;
   /* classical RK4, tau held constant over the step */
-  network_rhs(ws, X, t, k1);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k1[c];
-  network_rhs(ws, Xs, t + 0.5 * hk, k2);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k2[c];
-  network_rhs(ws, Xs, t + 0.5 * hk, k3);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + hk * k3[c];
-  network_rhs(ws, Xs, t_next, k4);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  if (ws->simd) {
+    simd_rk4_stages(ws, X, t, hk, t_next, Xs);       /* the same arithmetic, W followers at once */
+  } else {
+    network_rhs(ws, X, t, k1);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k1[c];
+    network_rhs(ws, Xs, t + 0.5 * hk, k2);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k2[c];
+    network_rhs(ws, Xs, t + 0.5 * hk, k3);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + hk * k3[c];
+    network_rhs(ws, Xs, t_next, k4);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  }
   res->steps++;
   if (!state_ok(ws, Xs, t_next)) return 0;          /* keep the last good state */
   memcpy(X, Xs, sizeof(double) * len);
@@ -531,8 +550,9 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
   /* triggers at the step's end (periodic evaluation: at every period_steps-th step); events at t */
   if ((k + 1) % ws->period_steps == 0) {
     all_sums(ws, X);
+    const double* fv = simd_triggers(ws, X, t);     /* every f at once (SIMD form), else one by one below */
     for (elgen_int i = 0; i < n; ++i) {
-      double f = call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+      double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       if (!(f < 0.0)) {
         if (isnan(f)) {
           char msg[160];
@@ -808,9 +828,10 @@ static void run_dopri5(ws_t* ws) {
       {
         if (sample) {
           all_sums(ws, X);
+          const double* fv = simd_triggers(ws, X, t);
           for (elgen_int i = 0; i < n && !ws->stop; ++i) {
             if (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t))) continue;
-            double f = call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+            double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
             if (isnan(f)) {
               char msg[160];
               snprintf(msg, sizeof msg, "trigger function of agent %lld is NaN at t = %.9g", (long long)(i + 1), t);
@@ -847,9 +868,10 @@ static void run_dopri5(ws_t* ws) {
     res->progress_t = t;
     /* every agent with f >= 0 at t_star has an event now (simultaneous events together) */
     all_sums(ws, X);
+    const double* fv = simd_triggers(ws, X, t);
     for (elgen_int i = 0; i < n; ++i) {
       double f = (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t)))
-                     ? -1.0 : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+                     ? -1.0 : fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       ws->fire[i] = !(f < 0.0);
       if (isnan(f)) {
         char msg[160];
@@ -952,6 +974,7 @@ static void ws_free(ws_t* ws) {
   free(ws->tt_rhs.v); free(ws->tt_rhs.at); free(ws->tt_rhs.src);
   free(ws->tt_trigger.v); free(ws->tt_trigger.at); free(ws->tt_trigger.src);
   free(ws->pcoff_rhs); free(ws->pcoff_hold); free(ws->pcoff_trigger); free(ws->ttoff_rhs); free(ws->ttoff_trigger);
+  simd_free(ws->simd);
   memset(ws, 0, sizeof *ws);
 }
 
@@ -1167,12 +1190,31 @@ static void reset_result(elgen_result* res) {
   res->t_final = 0.0; res->progress_t = 0.0; res->fast_path = 0;
 }
 
-int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
+int elgen_simulate(const elgen_problem* pb, elgen_result* res) { return elgen_simulate_ex(pb, res, NULL); }
+
+/* how a run is executed (ex NULL: the defaults): the SIMD form, threads; what ran is written back */
+static int exec_setup(ws_t* ws, elgen_exec* ex) {
+  if (ex) { ex->simd_lanes = 0; ex->threads_used = 1; ex->simd_isa[0] = 0; ex->note[0] = 0; }
+  if (!simd_setup(ws, ex ? (int)ex->simd : -1, ex)) {
+    snprintf(ws->res->message, sizeof ws->res->message, "out of memory for the SIMD form");
+    ws->res->status = ELGEN_NO_MEMORY;
+    return 0;
+  }
+  if (ex && ws->simd) {
+    ex->simd_lanes = ws->simd->lanes;
+    snprintf(ex->simd_isa, sizeof ex->simd_isa, "%s", ws->simd->isa);
+  }
+  return 1;
+}
+
+int elgen_simulate_ex(const elgen_problem* pb, elgen_result* res, elgen_exec* ex) {
   ws_t ws;
   reset_result(res);
   if (check_problem(pb, res) != ELGEN_OK) return (int)res->status;
   if (ws_alloc(&ws, pb, res)) {
-    if (pb->method == ELGEN_RK4) run_rk4(&ws); else run_dopri5(&ws);
+    if (exec_setup(&ws, ex)) {
+      if (pb->method == ELGEN_RK4) run_rk4(&ws); else run_dopri5(&ws);
+    }
     ws_free(&ws);
   }
   return (int)res->status;
@@ -1204,7 +1246,7 @@ elgen_stepper* elgen_stepper_new(const elgen_problem* pb, int* status, char* mes
     } else {
       check_problem(&s->pb, &s->res);
     }
-    if (s->res.status == ELGEN_OK && ws_alloc(&s->ws, &s->pb, &s->res)) {
+    if (s->res.status == ELGEN_OK && ws_alloc(&s->ws, &s->pb, &s->res) && exec_setup(&s->ws, NULL)) {
       s->nsteps = rk4_steps(&s->pb);
       rk4_begin(&s->ws);
     }

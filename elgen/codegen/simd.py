@@ -1,0 +1,225 @@
+"""The SIMD form of the fast path: the closed loop and the trigger of W followers at once.
+
+A fast function (elgen/codegen/specialize.py) is replayed instruction by instruction into C over GCC vector
+types of W doubles, one follower per lane, its inputs in structure-of-arrays blocks (entry e of lane l at
+``in[i][e * W + l]``). Every operation is the scalar one in each lane, on the same operands in the same order:
++ − × ÷, negation, x·x, 2·x and 1/x as vector operations (IEEE rounds them per lane exactly as in scalar code;
+the build has no contraction, -ffp-contract=off), the cheap exact functions (√, |x|, floor, ceil, fmin, fmax,
+copysign, comparisons, sign, if-else-zero) lane by lane over every lane (the compiler may use vector
+instructions with the same results), and the transcendental functions (sin, cos, exp, pow, ...) by libm, lane
+by lane over the active lanes only, exactly as the scalar code calls them (sin and cos of one value by one
+sincos call, which glibc computes with the code of sin and cos). So a lane computes bit for bit what the scalar
+fast function computes for its follower (tests/test_simd.py checks whole runs).
+
+The C text is compiled once per instruction set with ELGEN_W set (4 lanes with -mavx2, 8 with -mavx512f); the
+driver picks one at run time from the CPU (elgen_simd.h). The generated per-structure group functions gather a
+group's rows into the blocks, call the kernel and scatter the results.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+# ISA name -> (lanes, compiler flags); the order is the driver's preference
+ISAS = {"avx512": (8, ("-mavx512f",)), "avx2": (4, ("-mavx2",))}
+SIMD_SOURCE = "elgen_simd"             # elgen_simd_kernels.c (generated) + elgen_simd_<isa>.c (one per ISA)
+
+_VECTOR = {ca.OP_ADD: "({a} + {b})", ca.OP_SUB: "({a} - {b})", ca.OP_MUL: "({a} * {b})", ca.OP_DIV: "({a} / {b})",
+           ca.OP_NEG: "(-{a})", ca.OP_SQ: "({a} * {a})", ca.OP_TWICE: "(2. * {a})", ca.OP_INV: "(1. / {a})"}
+# lane by lane over all lanes: exact, no libm state (CasADi's scalar text for the same operation)
+_EXACT = {ca.OP_SQRT: "sqrt({a})", ca.OP_FABS: "fabs({a})", ca.OP_FLOOR: "floor({a})", ca.OP_CEIL: "ceil({a})",
+          ca.OP_FMIN: "fmin({a}, {b})", ca.OP_FMAX: "fmax({a}, {b})", ca.OP_COPYSIGN: "copysign({a}, {b})",
+          ca.OP_LT: "({a} < {b})", ca.OP_LE: "({a} <= {b})", ca.OP_EQ: "({a} == {b})", ca.OP_NE: "({a} != {b})",
+          ca.OP_AND: "({a} && {b})", ca.OP_OR: "({a} || {b})", ca.OP_NOT: "(!{a})",
+          ca.OP_SIGN: "({a} < 0 ? -1 : {a} > 0 ? 1 : {a})", ca.OP_IF_ELSE_ZERO: "({a} ? {b} : 0)"}
+# lane by lane over the active lanes: libm
+_LIBM = {ca.OP_SIN: "sin({a})", ca.OP_COS: "cos({a})", ca.OP_TAN: "tan({a})", ca.OP_EXP: "exp({a})",
+         ca.OP_LOG: "log({a})", ca.OP_POW: "pow({a}, {b})", ca.OP_CONSTPOW: "pow({a}, {b})",
+         ca.OP_ATAN2: "atan2({a}, {b})", ca.OP_ASIN: "asin({a})", ca.OP_ACOS: "acos({a})", ca.OP_ATAN: "atan({a})",
+         ca.OP_SINH: "sinh({a})", ca.OP_COSH: "cosh({a})", ca.OP_TANH: "tanh({a})", ca.OP_ERF: "erf({a})",
+         ca.OP_FMOD: "fmod({a}, {b})", ca.OP_LOG1P: "log1p({a})", ca.OP_EXPM1: "expm1({a})",
+         ca.OP_HYPOT: "hypot({a}, {b})", ca.OP_ASINH: "asinh({a})", ca.OP_ACOSH: "acosh({a})",
+         ca.OP_ATANH: "atanh({a})"}
+
+
+class NotVectorizable(ValueError):
+    """The function has an operation the SIMD form does not cover (the build keeps the scalar fast path)."""
+
+
+def _const(c: float) -> str:
+    if math.isnan(c):
+        return "NAN"
+    if math.isinf(c):
+        return "INFINITY" if c > 0 else "(-INFINITY)"
+    return repr(float(c))
+
+
+@dataclass
+class Kernel:
+    name: str
+    text: str
+    libm_calls: int           # per lane and call (sincos counted once)
+    instructions: int
+
+
+def kernel(f: ca.Function, name: str) -> Kernel:
+    """``static inline void name(const double* const* in, double* const* out, int nl)``: ``f`` over ELGEN_W lanes,
+    the first ``nl`` active (the others compute copies of their operands and are not used)."""
+    n = f.n_instructions()
+    ops, ins_, outs_ = [], [], []
+    for k in range(n):
+        ops.append(f.instruction_id(k))
+        ins_.append(f.instruction_input(k))
+        outs_.append(f.instruction_output(k))
+    # SSA: the value each instruction's operands refer to
+    cur: dict[int, int] = {}
+    operands: list[tuple[int, ...]] = []
+    for k in range(n):
+        op = ops[k]
+        if op in (ca.OP_INPUT, ca.OP_CONST):
+            operands.append(())
+        elif op == ca.OP_OUTPUT:
+            operands.append((cur[ins_[k][0]],))
+        else:
+            operands.append(tuple(cur[i] for i in ins_[k]))
+        if op != ca.OP_OUTPUT:
+            cur[outs_[k][0]] = k
+    sin_of = {operands[k][0] for k in range(n) if ops[k] == ca.OP_SIN}
+    cos_of = {operands[k][0] for k in range(n) if ops[k] == ca.OP_COS}
+    pairs = sin_of & cos_of                      # sin and cos of one value: one sincos call
+    done_pair: dict[int, tuple[str, str]] = {}
+    body, libm = [], 0
+    var = lambda k: f"v{k}"                      # noqa: E731
+    for k in range(n):
+        op, a = ops[k], operands[k]
+        if op == ca.OP_INPUT:
+            i, nz = ins_[k]
+            body.append(f"  const elgen_vd v{k} = elgen_vload(in[{i}] + {nz} * ELGEN_W);")
+        elif op == ca.OP_OUTPUT:
+            o, nz = outs_[k]
+            body.append(f"  elgen_vstore(out[{o}] + {nz} * ELGEN_W, {var(a[0])});")
+        elif op == ca.OP_CONST:
+            body.append(f"  const elgen_vd v{k} = elgen_vsplat({_const(f.instruction_constant(k))});")
+        elif op in _VECTOR:
+            body.append(f"  const elgen_vd v{k} = " + _VECTOR[op].format(a=var(a[0]), b=var(a[-1])) + ";")
+        elif op in (ca.OP_SIN, ca.OP_COS) and a[0] in pairs:
+            x = a[0]
+            if x not in done_pair:
+                s, c = f"s{x}", f"c{x}"
+                body += [f"  elgen_vd {s} = {var(x)}, {c} = {var(x)};",
+                         f"  for (int l = 0; l < nl; ++l) {{ double s_, c_; sincos({var(x)}[l], &s_, &c_); "
+                         f"{s}[l] = s_; {c}[l] = c_; }}",
+                         f"  for (int l = nl; l < ELGEN_W; ++l) {{ {s}[l] = {s}[0]; {c}[l] = {c}[0]; }}"]
+                done_pair[x] = (s, c)
+                libm += 1
+            body.append(f"  const elgen_vd v{k} = {done_pair[x][0 if op == ca.OP_SIN else 1]};")
+        elif op in _EXACT or op in _LIBM:
+            expr = (_EXACT.get(op) or _LIBM[op]).format(a=f"{var(a[0])}[l]", b=f"{var(a[-1])}[l]")
+            lanes = "ELGEN_W" if op in _EXACT else "nl"
+            body += [f"  elgen_vd v{k} = {var(a[0])};", f"  for (int l = 0; l < {lanes}; ++l) v{k}[l] = {expr};"]
+            if op in _LIBM:                      # padding lanes: the first lane's value (no stray inf or subnormal)
+                body.append(f"  for (int l = nl; l < ELGEN_W; ++l) v{k}[l] = v{k}[0];")
+            libm += op in _LIBM
+        else:
+            raise NotVectorizable(f"{f.name()}: operation {op} (instruction {k}) has no SIMD form")
+    text = (f"/* {f.name()} over ELGEN_W followers: {n} instructions, {libm} libm call(s) per lane */\n"
+            f"static inline void {name}(const double* const* in, double* const* out, int nl) {{\n"
+            + "\n".join(body) + "\n  (void)nl;\n}\n")
+    return Kernel(name=name, text=text, libm_calls=libm, instructions=n)
+
+
+# what the driver hands a group function (elgen_simd_args of elgen_simd.h), by the fast functions' input names
+_ROWS = {"x": ("a->x", "XOFF"), "sq": ("a->sq", "P"), "sv": ("a->sv", "P"), "tau": ("a->tau", "P"),
+         "m": ("a->mem", "NM"), "tt": ("a->tt", "TT")}
+_BLOCKS = {"pc": "g->pc_{fn}", "k": "g->k"}
+
+
+def _used_inputs(f: ca.Function) -> set[int]:
+    return {f.instruction_input(k)[0] for k in range(f.n_instructions()) if f.instruction_id(k) == ca.OP_INPUT}
+
+
+def group_function(f: ca.Function, fn: str, s: int, kname: str, mixed: bool) -> str:
+    """The group function of structure ``s``'s fast ``fn`` ("rhs" or "trigger"): gathers the group's rows (its
+    padding lanes repeat the first follower's) into SoA blocks, calls the kernel, scatters the active lanes."""
+    names, used = f.name_in(), _used_inputs(f)
+    sizes = {nm: f.size1_in(i) for i, nm in enumerate(names)}
+    decl, gather, ins = [], [], []
+    for i, nm in enumerate(names):
+        if i not in used or sizes[nm] == 0:
+            ins.append("0")
+            continue
+        if nm in _BLOCKS:
+            ins.append(_BLOCKS[nm].format(fn=fn))
+            continue
+        base, off = _ROWS[nm]
+        w = sizes[nm]
+        decl.append(f"  ELGEN_ALIGN double {nm}_[{w} * ELGEN_W];")
+        row = {"XOFF": "a->xoff[i]" if mixed else f"i * {w}", "P": f"i * {w}", "NM": f"i * {w}",
+               "TT": "a->tt_at[i]"}[off]
+        gather.append(f"    {{ const double* r = {base} + {row}; for (int e = 0; e < {w}; ++e) {nm}_[e * ELGEN_W + l] = r[e]; }}")
+        ins.append(f"{nm}_")
+    nout = f.size1_out(0)
+    if fn == "rhs":
+        row = "a->xoff[i]" if mixed else f"i * {nout}"
+        scatter = (f"  for (int l = 0; l < g->nl; ++l) {{ const elgen_int i = g->i0 + l; double* r = a->xdot + {row}; "
+                   f"for (int e = 0; e < {nout}; ++e) r[e] = o_[e * ELGEN_W + l]; }}")
+    else:
+        scatter = "  for (int l = 0; l < g->nl; ++l) a->f[g->i0 + l] = o_[l];"
+    return (f"static void ELGEN_SIMD(elgen_s{s}_{fn}_group)(const elgen_simd_args* a, const elgen_simd_group* g) {{\n"
+            + "\n".join(decl) + f"\n  ELGEN_ALIGN double o_[{nout} * ELGEN_W];\n"
+            + "  for (int l = 0; l < ELGEN_W; ++l) {\n    const elgen_int i = g->i0 + (l < g->nl ? l : 0);\n"
+            + "\n".join(gather) + "\n  }\n"
+            + f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{o_}};\n"
+            + f"  {kname}(in, out, g->nl);\n" + scatter + "\n}\n")
+
+
+_SOA = {"x": "a->x + g->xb", "sq": "a->sq + g->pb", "sv": "a->sv + g->pb", "tau": "a->tau + g->pb",
+        "m": "a->mem + g->mb", "tt": "a->tt + g->tb", "pc": "g->pc_rhs", "k": "g->k"}
+
+
+def soa_function(f: ca.Function, s: int, kname: str) -> str:
+    """Structure ``s``'s closed loop on the SoA stage arrays of elgen_simd_soa (the kernel reads and writes them
+    in place: no gathering)."""
+    names, used = f.name_in(), _used_inputs(f)
+    ins = [_SOA[nm] if i in used and f.size1_in(i) > 0 else "0" for i, nm in enumerate(names)]
+    return (f"static void ELGEN_SIMD(elgen_s{s}_rhs_soa)(const elgen_simd_soa* a, const elgen_simd_group* g) {{\n"
+            f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{a->xdot + g->xb}};\n"
+            f"  {kname}(in, out, g->nl);\n}}\n")
+
+
+def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tuple[str, dict]:
+    """elgen_simd_kernels.c: for every structure its rhs and trigger kernels and group functions, and the two
+    entry points the driver calls (per ISA: ELGEN_SIMD appends the ISA's suffix). Raises NotVectorizable."""
+    by_name = {f.name(): f for f in fast}
+    parts, info = [], []
+    for s, pre in enumerate(prefixes):
+        per = {}
+        for fn in ("rhs", "trigger"):
+            f = by_name[f"{pre}{fn}_fast"]
+            k = kernel(f, f"ELGEN_SIMD(elgen_s{s}_{fn}_kernel)")
+            parts += [k.text, group_function(f, fn, s, k.name, mixed)]
+            if fn == "rhs":
+                parts.append(soa_function(f, s, k.name))
+            per[fn] = {"instructions": k.instructions, "libm_calls_per_lane": k.libm_calls}
+        info.append(per)
+    for fn, kind, args in (("rhs", "group", "elgen_simd_args"), ("trigger", "group", "elgen_simd_args"),
+                           ("rhs", "soa", "elgen_simd_soa")):
+        cases = " ".join(f"case {s}: ELGEN_SIMD(elgen_s{s}_{fn}_{kind})(a, g + j); break;" for s in range(len(prefixes)))
+        entry = f"elgen_simd_{fn}" + ("_soa" if kind == "soa" else "")
+        parts.append(f"void ELGEN_SIMD({entry})(const {args}* a, const elgen_simd_group* g, "
+                     f"elgen_int ng) {{\n  for (elgen_int j = 0; j < ng; ++j)\n    switch (g[j].s) {{ {cases} "
+                     f"default: break; }}\n}}\n")
+    head = ("/* The SIMD form of the fast path (elgen/codegen/simd.py): generated; compiled once per instruction set by\n"
+            "   elgen_simd_<isa>.c, which sets ELGEN_W (lanes) and ELGEN_SIMD (the names' suffix). */\n"
+            '#include "elgen_simd.h"\n\n')
+    return head + "\n".join(parts), {"structures": info} if mixed else info[0]
+
+
+def isa_unit(isa: str) -> str:
+    """elgen_simd_<isa>.c: the kernels for one instruction set."""
+    lanes, flags = ISAS[isa]
+    return (f"/* The SIMD form for {isa} ({lanes} lanes; compiled with {' '.join(flags)}; run only where the CPU has it) */\n"
+            "#define _GNU_SOURCE   /* sincos */\n"
+            f"#define ELGEN_W {lanes}\n#define ELGEN_SIMD(name) name##_{isa}\n#include \"{SIMD_SOURCE}_kernels.c\"\n")
