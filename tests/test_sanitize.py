@@ -145,3 +145,27 @@ def test_mixed_fleet_fast_path_under_sanitizers(overrides, san_root):
     assert proc.returncode == 0 and "status 0" in proc.stdout and "fast path 1" in proc.stdout, \
         proc.stdout + proc.stderr
     _no_reports(proc.stdout + proc.stderr)
+
+
+@pytest.mark.parametrize("controller", ["constant_gain", "adaptive"])
+def test_threads_and_simd_form_under_thread_sanitizer(controller, tmp_path_factory, tmp_path):
+    """The driver's threads (with the SIMD form and one follower at a time, rk4 and dopri5; the adaptive loop
+    reads the neighbour sums, so its threads meet between stages) under ThreadSanitizer: no data race, and the
+    runs equal the one-thread run bit for bit (driver_check's forms cases)."""
+    root = tmp_path_factory.mktemp("tsan_builds")
+    spec = _spec(controller, "mixed")
+    old = os.environ.get("ELGEN_CFLAGS_EXTRA")
+    os.environ["ELGEN_CFLAGS_EXTRA"] = "-fsanitize=thread -fno-omit-frame-pointer"
+    try:
+        b = elgen.codegen(spec, out=root)
+    finally:
+        if old is None:
+            os.environ.pop("ELGEN_CFLAGS_EXTRA", None)
+        else:
+            os.environ["ELGEN_CFLAGS_EXTRA"] = old
+    exe = compile_program("driver_check.c", b, tmp_path / "driver_check", flags=["-fsanitize=thread", "-g"])
+    cases, _, err = run_driver_check(exe, 600, env={"TSAN_OPTIONS": "halt_on_error=1:second_deadlock_stack=1"})
+    assert "ThreadSanitizer" not in err, err[-6000:]
+    forms = {k: v for k, v in cases.items() if k.startswith("forms_")}
+    assert len(forms) == 12 and all(v[4] == "ok" for v in forms.values()), forms
+    assert any(k.endswith(":3") for k in forms)

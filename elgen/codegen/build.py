@@ -54,7 +54,9 @@ from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_bl
                        structure_prefix, structures_header, work_sizes, write_sources)
 from .simd import ISAS, SIMD_SOURCE, NotVectorizable, isa_unit, simd_source
 
-CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_controller.h", "elgen_controller.c",
+CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_driver_threads.c",
+              "elgen_driver_threads_dopri5.c", "elgen_controller.h",
+              "elgen_controller.c",
               "elgen_simd.h")
 ABI_VERSION = 7
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
@@ -435,6 +437,16 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _rhs_cost(laws, fast_info: dict | None) -> int:
+    """Instructions of one follower's closed loop as the driver runs it (the fast path's, else the general's; a
+    mixed build: the cheapest structure's, so threads start no later than they pay)."""
+    per = (fast_info or {}).get("structures", [fast_info or {}])
+    counts = [p.get("functions", {}).get("elgen_rhs", {}).get("fast_instructions") for p in per]
+    if all(c is not None for c in counts) and counts:
+        return max(1, min(counts))
+    return max(1, min(law.rhs.n_instructions() for law in laws))
+
+
 def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, digest: str, sname: str,
              fast_info: dict | None = None, simd_c: str = "") -> dict:
     for f in CSRC_FILES:
@@ -444,6 +456,9 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
         (tmp / "elgen_structures.h").write_text(structures_header(laws, agents))
     simd_on = ("/* the SIMD form (elgen_simd.h): elgen_simd_<isa>.c, compiled beside it; a unity file without this\n"
                "   line (an FMU's) runs the scalar fast path */\n#define ELGEN_SIMD_FORM 1\n") if simd_c else ""
+    simd_on += ("/* threads (elgen_driver_threads.c), and the cost of one follower's closed loop in instructions (the\n"
+                "   size from which they pay) */\n#define ELGEN_THREADS_FORM 1\n"
+                f"#define ELGEN_RHS_COST {_rhs_cost(laws, fast_info)}\n")
     (tmp / "elgen_lib.c").write_text(
         "/* The driver's translation unit: the generated functions it calls and the driver, so the compiler can\n"
         f"   inline them. The other generated functions are in {MODEL_SOURCE}.c, compiled beside it. */\n"

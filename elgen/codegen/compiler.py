@@ -25,7 +25,7 @@ MODEL_O0_LINES = 20000
 def model_cflags(cflags: tuple[str, ...], lines: int) -> tuple[str, ...]:
     level = "-O0" if lines > MODEL_O0_LINES else "-O1"
     return tuple(level if f == "-O3" else f for f in cflags if f != "-fno-semantic-interposition")
-LDFLAGS = ("-shared", "-Wl,-Bsymbolic", "-lm")
+LDFLAGS = ("-shared", "-Wl,-Bsymbolic", "-pthread", "-lm")   # -pthread: the driver's threads
 ENV_CFLAGS_EXTRA = "ELGEN_CFLAGS_EXTRA"   # more flags, after CFLAGS (e.g. the sanitizers of make test-sanitize)
 CASADI_TYPES = {"casadi_int": "long long int", "casadi_real": "double"}
 

@@ -149,6 +149,8 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     from .bench_fleet import measure as measure_fleet
     results["mixed_fleet"] = {str(k): v for k, v in measure_fleet(quick=len(sizes) < 4).items()}
     results["mujoco"] = mujoco_line(quick=len(sizes) < 4)
+    from .bench_threads import measure as measure_threads
+    results["simd_threads"] = measure_threads(quick=len(sizes) < 4, repeat=repeat)
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
     results["targets"] = {
@@ -157,7 +159,10 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
         "flat_100_to_10000_within_1.5x": (max(big) / min(big) <= 1.5) if len(big) >= 2 else None,
         "flatness_ratio": max(big) / min(big) if len(big) >= 2 else None,
         "cached_build_under_1s": cached < 1.0,
-        "roofline_within_1.2x": results["roofline"]["ratio"] <= 1.2 and results["roofline"]["same_events"],
+        "roofline_within_0.7x": results["roofline"]["ratio"] <= 0.7 and results["roofline"]["same_events"],
+        "fleets_simd_within_0.4x_of_scalar": all(r["simd_over_scalar"] <= 0.4 and r["same_runs"]
+                                                 for r in results["simd_threads"]["fleets"]),
+        "two_threads_1.7x_at_largest_fleet": results["simd_threads"]["fleets"][-1]["two_threads_speedup"] >= 1.7,
         "dopri5_10x_fewer_rhs_no_larger_error": all(d["rhs_ratio"] >= 10 and d["dopri5"]["event_error_s"]
                                                     <= d["rk4"]["event_error_s"] for d in results["dopri5"]),
         "panda_cold_build_under_5s": results["panda"]["cold_s"] <= 5.0,
@@ -323,10 +328,11 @@ def print_table(r: dict) -> None:
     ]
     print(tabulate(rows, headers=["benchmark", "time", "per step", "note"], tablefmt="simple"))
     rf = r["roofline"]
-    print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s, by the hand-written C program (sim2_hand.c, same "
-          f"compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} (target <= 1.2); "
-          f"events {rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ "
-          f"by {rf['max_final_state_difference']:.1e}; elgen's fast path: {rf['fast_path']}")
+    print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s ({rf['form']}), by the hand-written C program "
+          f"(sim2_hand.c, same compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} "
+          f"(target <= 0.7); the scalar fast path {rf['scalar_s']:.3f} s ({rf['scalar_ratio']:.2f}); events "
+          f"{rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ by "
+          f"{rf['max_final_state_difference']:.1e}")
     print()
     rows = [[s["n"], s["edges"], s["steps"], f"{s['wall_s']:.3f}", f"{s['per_agent_step_ns']:.1f}",
              f"{s['per_edge_agent_step_ns']:.1f}", s["events"], s["status"]] for s in r["scaling"]]
@@ -360,6 +366,8 @@ def print_table(r: dict) -> None:
     from .bench_fleet import table as fleet_table
     mf = {(int(k) if k.isdigit() else k): v for k, v in r["mixed_fleet"].items()}
     print("\n" + "\n".join(fleet_table(mf)))
+    from .bench_threads import table as threads_table
+    print("\n" + "\n".join(threads_table(r["simd_threads"])))
     from .bench_mujoco import line as mujoco_text
     mj = r["mujoco"]
     print("\n" + (mujoco_text(mj) if "skipped" not in mj else f"MuJoCo plant: skipped ({mj['skipped']})"))

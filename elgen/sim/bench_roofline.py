@@ -1,4 +1,5 @@
-"""The roofline line of ``make bench``: Simulation 2 (30 s, rk4 at h = 5e-5) by elgen's generated path against
+"""The roofline line of ``make bench``: Simulation 2 (30 s, rk4 at h = 5e-5) by elgen's generated path (the default
+form, and the scalar fast path) against
 the hand-written C program ``sim2_hand.c``, compiled with the same compiler and flags, timed in the same run
 (best of ``repeat`` each, interleaved), with their events and final states compared."""
 from __future__ import annotations
@@ -56,21 +57,27 @@ def measure(repeat: int = 5) -> dict:
     build = elgen.codegen(spec)
     with tempfile.TemporaryDirectory(prefix="elgen-roofline-") as tmp:
         f, _dll = load_hand(Path(tmp))
-        hand_walls, elgen_walls = [], []
+        hand_walls, elgen_walls, scalar_walls = [], [], []
         res = hand = None
         for _ in range(repeat):
             hand = run_hand(f)
             hand_walls.append(hand["wall_s"])
             res = elgen.simulate(spec, build=build)
             elgen_walls.append(res.summary["wall_time_s"])
+            scalar = elgen.simulate(spec, build=build, simd="off")
+            scalar_walls.append(scalar.summary["wall_time_s"])
     ev_elgen = [(int(a), int(s)) for a, s in zip(res.events_agent, res.events_step)]
     ev_hand = hand["events"]
     first_diff = next((k for k, (a, b) in enumerate(zip(ev_elgen, ev_hand)) if a != b), None)
     if first_diff is None and len(ev_elgen) != len(ev_hand):
         first_diff = min(len(ev_elgen), len(ev_hand))
     x_diff = float(np.max(np.abs(res.x_final[:, :4] - hand["x_final"])))
-    e, hnd = min(elgen_walls), min(hand_walls)
+    e, hnd, sc = min(elgen_walls), min(hand_walls), min(scalar_walls)
+    ex = res.summary["execution"]
+    form = f"SIMD {ex['simd_isa']}, {ex['simd_lanes']} lanes" if ex["form"] == "simd" else f"{ex['form']} path"
     return {"elgen_s": e, "hand_s": hnd, "ratio": e / hnd, "elgen_runs_s": elgen_walls, "hand_runs_s": hand_walls,
+            "scalar_s": sc, "scalar_ratio": sc / hnd, "scalar_runs_s": scalar_walls, "form": form,
+            "scalar_same": bool(np.array_equal(scalar.x_final, res.x_final)),
             "events_elgen": len(ev_elgen) - 5, "events_hand": len(ev_hand) - 5, "same_events": first_diff is None,
             "first_differing_event": first_diff, "max_final_state_difference": x_diff,
             "fast_path": bool(res.summary.get("fast_path"))}

@@ -5,7 +5,8 @@ elgen_api.h). None of it changes a result: every form and thread count gives the
 8 lanes; AVX2, 4 lanes), else the scalar fast path; "avx2" at most AVX2; "off" the scalar fast path.
 ``threads``: 1 (default; $ELGEN_THREADS), a number, or "auto" (the CPUs this process may use); followers are
 split over the threads within each step, but only when every thread gets at least ``min_agents`` followers
-(the measured crossover, elgen_driver_threads.c), so small networks run on one thread whatever is asked.
+(the measured crossover, elgen_driver_threads.c, scaled by the size of the closed loop; $ELGEN_THREADS_MIN_AGENTS
+sets it), so small networks run on one thread whatever is asked.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from ..errors import SpecError
 
 SIMD = {"auto": -1, "off": 0, "avx2": 4, "avx512": 8}
-ENV_SIMD, ENV_THREADS = "ELGEN_SIMD", "ELGEN_THREADS"
+ENV_SIMD, ENV_THREADS, ENV_MIN_AGENTS = "ELGEN_SIMD", "ELGEN_THREADS", "ELGEN_THREADS_MIN_AGENTS"
 MAX_THREADS = 256
 
 
@@ -24,6 +25,7 @@ class Execution:
     simd: int = -1            # elgen_exec.simd
     threads: int = 1
     simd_name: str = "auto"
+    min_agents: int = 0       # followers per thread from which threads are used (0: the library's estimate)
 
     @classmethod
     def resolve(cls, simd=None, threads=None, *, simd_key: str = "--simd", threads_key: str = "--threads"):
@@ -37,7 +39,17 @@ class Execution:
         if threads is None:
             env = os.environ.get(ENV_THREADS)
             threads, threads_key = (env, f"${ENV_THREADS}") if env else (1, threads_key)
-        return cls(simd=SIMD[name], threads=parse_threads(threads, threads_key), simd_name=name)
+        env = os.environ.get(ENV_MIN_AGENTS)
+        min_agents = 0
+        if env:
+            try:
+                min_agents = int(env)
+            except ValueError:
+                min_agents = -1
+            if min_agents < 1:
+                raise SpecError(f"${ENV_MIN_AGENTS} must be a positive whole number of followers, got {env!r}",
+                                key=f"${ENV_MIN_AGENTS}")
+        return cls(simd=SIMD[name], threads=parse_threads(threads, threads_key), simd_name=name, min_agents=min_agents)
 
 
 def available_cpus() -> int:

@@ -128,7 +128,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
     lib = b.load()
     show = stderr_progress(s.t_end) if progress is True else (progress or None)
     raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet,
-              simd=how.simd, threads=how.threads)
+              simd=how.simd, threads=how.threads, min_agents=how.min_agents)
     if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= show.after:
         sys.stderr.write("\n")
     p = law.p

@@ -206,6 +206,43 @@ int main(int argc, char** argv) {
   printf("CASE stepper_bad_size %d 0 0 0 %s\n", st, (!s && st == ELGEN_BAD_INPUT) ? "ok" : "UNEXPECTED");
   if (s || st != ELGEN_BAD_INPUT) failures++;
 
+  /* execution forms (elgen_simulate_ex): one follower at a time, the SIMD form (4 lanes, the widest the CPU
+     runs), threads (at least one follower per thread asked): the same runs bit for bit, rk4 and dopri5 */
+  for (int m = 0; m < 2; ++m) {
+    const elgen_int simd[3] = {0, 4, -1}, threads[2] = {1, 3};
+    buffers ref;
+    int have_ref = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 2; ++b) {
+        setup(&pb, steps);
+        if (m) { pb.method = ELGEN_DOPRI5; pb.cap_out = steps + 10; pb.max_steps = 10000000; }
+        elgen_exec ex;
+        memset(&ex, 0, sizeof ex);
+        ex.simd = simd[a]; ex.threads = threads[b]; ex.min_agents = 1;
+        buffers cur;
+        alloc(&cur, &pb);
+        int status = elgen_simulate_ex(&pb, &cur.r, &ex);
+        int same = 1;
+        if (!have_ref) {
+          ref = cur;
+          have_ref = 1;
+        } else {
+          same = status == (int)ref.r.status && cur.r.n_events == ref.r.n_events && cur.r.n_out == ref.r.n_out &&
+                 memcmp(cur.r.x_final, ref.r.x_final, sizeof(double) * EX_N * ELGEN_NX) == 0 &&
+                 memcmp(cur.r.ev_time, ref.r.ev_time, sizeof(double) * (size_t)cur.r.n_events) == 0 &&
+                 memcmp(cur.r.ev_agent, ref.r.ev_agent, sizeof(elgen_int) * (size_t)cur.r.n_events) == 0 &&
+                 memcmp(cur.r.x, ref.r.x, sizeof(double) * (size_t)(cur.r.n_out * EX_N * ELGEN_NX)) == 0;
+        }
+        printf("CASE forms_%s_simd%lld:%lld_threads%lld:%lld %d %lld %lld %.17g %s\n", m ? "dopri5" : "rk4",
+               (long long)simd[a], (long long)ex.simd_lanes, (long long)threads[b], (long long)ex.threads_used,
+               status, (long long)cur.r.steps,
+               (long long)cur.r.n_events, cur.r.t_final, same ? "ok" : "UNEXPECTED");
+        if (!same) failures++;
+        if (ref.r.x_final != cur.r.x_final) release(&cur);
+      }
+    release(&ref);
+  }
+
   release(&rk4);
   printf("driver_check: %d unexpected\n", failures);
   return failures ? 1 : 0;

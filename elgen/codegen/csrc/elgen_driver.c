@@ -138,6 +138,8 @@ typedef struct {
   time_share_t tt_rhs, tt_trigger;  /* their time-only values (at TTO(i, name)) */
   elgen_int *pcoff_rhs, *pcoff_hold, *pcoff_trigger, *ttoff_rhs, *ttoff_trigger;   /* (n) mixed builds */
   struct simd_ws* simd;             /* the SIMD form of this run (elgen_driver_simd.c), NULL: scalar */
+  struct par_ws* par;               /* the threads of this run (elgen_driver_threads.c), NULL: one */
+  casadi_int work_sz[4];            /* sizes of arg, resp, iw, w */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -261,10 +263,12 @@ static void all_sums(ws_t* ws, const double* X) {
 #define XOFFS(ws) ((const elgen_int*)NULL)
 #endif
 #include "elgen_driver_simd.c"
+#include "elgen_driver_threads.c"
 
 /* Xdot = F(X, t) with the held inputs */
 static void network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   double sq[P] = {0.0}, sv[P] = {0.0};
+  if (ws->par) { par_network_rhs(ws, X, t, Xdot); return; }
   if (ws->simd) { simd_network_rhs(ws, X, t, Xdot); return; }
   for (elgen_int i = 0; i < ws->n; ++i) {
 #if ELGEN_RHS_SUMS
@@ -528,7 +532,9 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
   double t_next = (k + 1 == nsteps) ? pb->t_end : (double)(k + 1) * h;
   double hk = t_next - t;
   /* classical RK4, tau held constant over the step */
-  if (ws->simd) {
+  if (ws->par) {
+    par_rk4_stages(ws, X, t, hk, t_next, Xs);        /* the same arithmetic, on the threads' followers */
+  } else if (ws->simd) {
     simd_rk4_stages(ws, X, t, hk, t_next, Xs);       /* the same arithmetic, W followers at once */
   } else {
     network_rhs(ws, X, t, k1);
@@ -541,16 +547,15 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
     for (c = 0; c < len; ++c) Xs[c] = X[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
   }
   res->steps++;
-  if (!state_ok(ws, Xs, t_next)) return 0;          /* keep the last good state */
-  memcpy(X, Xs, sizeof(double) * len);
+  if (!par_state_good(ws) && !state_ok(ws, Xs, t_next)) return 0;   /* keep the last good state */
+  copy_state(ws, X, Xs);
   t = t_next;
   ws->t = t;
   res->progress_t = t;
   if (ws->n_pending) deliver(ws, t);                 /* delayed updates due by the step's end */
   /* triggers at the step's end (periodic evaluation: at every period_steps-th step); events at t */
   if ((k + 1) % ws->period_steps == 0) {
-    all_sums(ws, X);
-    const double* fv = simd_triggers(ws, X, t);     /* every f at once (SIMD form), else one by one below */
+    const double* fv = trigger_round(ws, X, t);     /* the sums, and every f (SIMD form, threads) or NULL */
     for (elgen_int i = 0; i < n; ++i) {
       double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       if (!(f < 0.0)) {
@@ -621,6 +626,32 @@ static double trigger_dense(ws_t* ws, elgen_int i, double theta, double t) {
   }
   return call_trigger(ws, ws->xi, sq, sv, i, t);
 }
+
+/* each follower of [lo, hi)'s trigger at the samples sidx / nsamp of the step (t, h) up to its first sample with
+   f >= 0 (its bracket) or the earliest bracket found so far; returns that earliest sample (nsamp + 1: none). A
+   follower whose first crossing comes later than the earliest one is not located, so where the scan of the
+   others stops does not change which brackets are used. */
+static elgen_int sample_triggers(ws_t* ws, elgen_int lo, elgen_int hi, double t, double h, elgen_int nsamp) {
+  elgen_int s_min = nsamp + 1;
+  for (elgen_int i = lo; i < hi; ++i) {
+    ws->first_bracket[i] = nsamp + 1;
+    double prev_th = 0.0, prev_f = -1.0;
+    for (elgen_int sidx = 1; sidx <= nsamp && sidx <= s_min; ++sidx) {
+      double th = (double)sidx / (double)nsamp;
+      double f = trigger_dense(ws, i, th, t + th * h);
+      if (isnan(f)) f = 0.0;   /* treated as a crossing; the state check below reports it */
+      if (f >= 0.0) {
+        ws->first_bracket[i] = sidx;
+        ws->lo_theta[i] = prev_th; ws->lo_f[i] = prev_f; ws->hi_theta[i] = th; ws->hi_f[i] = f;
+        if (sidx < s_min) s_min = sidx;
+        break;
+      }
+      prev_th = th; prev_f = f;
+    }
+  }
+  return s_min;
+}
+#include "elgen_driver_threads_dopri5.c"
 
 static double rms_norm(const ws_t* ws, const double* v, const double* y) {
   const elgen_int len = ws->len;
@@ -790,23 +821,7 @@ static void run_dopri5(ws_t* ws) {
       double need = ceil(h / pb->event_resolution);
       if (need > (double)nsamp) nsamp = need > 1e6 ? 1000000 : (elgen_int)need;
     }
-    elgen_int s_min = nsamp + 1;
-    for (elgen_int i = 0; i < n; ++i) {
-      ws->first_bracket[i] = nsamp + 1;
-      double prev_th = 0.0, prev_f = -1.0;
-      for (elgen_int sidx = 1; sidx <= nsamp && sidx <= s_min; ++sidx) {
-        double th = (double)sidx / (double)nsamp;
-        double f = trigger_dense(ws, i, th, t + th * h);
-        if (isnan(f)) f = 0.0;   /* treated as a crossing; the state check below reports it */
-        if (f >= 0.0) {
-          ws->first_bracket[i] = sidx;
-          ws->lo_theta[i] = prev_th; ws->lo_f[i] = prev_f; ws->hi_theta[i] = th; ws->hi_f[i] = f;
-          if (sidx < s_min) s_min = sidx;
-          break;
-        }
-        prev_th = th; prev_f = f;
-      }
-    }
+    elgen_int s_min = ws->par ? par_sample_triggers(ws, t, h, nsamp) : sample_triggers(ws, 0, n, t, h, nsamp);
     if (s_min > nsamp) {                    /* no event in this step */
       record_dense(ws, t, h, t + h, &next_sample);
       double t_new = last ? t_stop : t + h;
@@ -827,8 +842,7 @@ static void run_dopri5(ws_t* ws) {
       }
       {
         if (sample) {
-          all_sums(ws, X);
-          const double* fv = simd_triggers(ws, X, t);
+          const double* fv = trigger_round(ws, X, t);
           for (elgen_int i = 0; i < n && !ws->stop; ++i) {
             if (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t))) continue;
             double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
@@ -867,8 +881,7 @@ static void run_dopri5(ws_t* ws) {
     t = t_star;
     res->progress_t = t;
     /* every agent with f >= 0 at t_star has an event now (simultaneous events together) */
-    all_sums(ws, X);
-    const double* fv = simd_triggers(ws, X, t);
+    const double* fv = trigger_round(ws, X, t);
     for (elgen_int i = 0; i < n; ++i) {
       double f = (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t)))
                      ? -1.0 : fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
@@ -958,6 +971,7 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
 
 static void ws_free(ws_t* ws) {
   int k;
+  par_free(ws);                     /* the threads first: they use what follows */
   free(ws->arg); free(ws->resp); free(ws->iw); free(ws->w);
   free(ws->X); free(ws->Xn); free(ws->Xs);
   for (k = 0; k < 7; ++k) free(ws->K[k]);
@@ -1061,6 +1075,7 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
     ws->koff[i + 1] = ws->koff[i] + st->nk;
   }
 #endif
+  ws->work_sz[0] = sz_arg; ws->work_sz[1] = sz_res; ws->work_sz[2] = sz_iw; ws->work_sz[3] = sz_w;
   ws->arg = (const casadi_real**)calloc((size_t)sz_arg + 8, sizeof(casadi_real*));
   ws->resp = (casadi_real**)calloc((size_t)sz_res + 8, sizeof(casadi_real*));
   ws->iw = (casadi_int*)calloc((size_t)sz_iw + 1, sizeof(casadi_int));
@@ -1204,6 +1219,12 @@ static int exec_setup(ws_t* ws, elgen_exec* ex) {
     ex->simd_lanes = ws->simd->lanes;
     snprintf(ex->simd_isa, sizeof ex->simd_isa, "%s", ws->simd->isa);
   }
+  if (!par_setup(ws, ex ? (int)ex->threads : 1, ex ? ex->min_agents : 0, ex)) {
+    snprintf(ws->res->message, sizeof ws->res->message, "cannot start the threads (out of memory or resources)");
+    ws->res->status = ELGEN_NO_MEMORY;
+    return 0;
+  }
+  if (ex) ex->threads_used = ws->par ? ws->par->nt : 1;
   return 1;
 }
 

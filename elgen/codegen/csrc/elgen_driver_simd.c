@@ -12,6 +12,8 @@
 #if SIMD_FORM
 #include "elgen_simd.h"
 
+static void par_sync(ws_t* ws);     /* the threads of a phase meet (elgen_driver_threads.c; nothing on one thread) */
+
 struct simd_ws {
   int lanes;                          /* 4 or 8 */
   const char* isa;
@@ -195,33 +197,44 @@ static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
   return 1;
 }
 
-/* network_rhs in groups of W */
-static void simd_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
+/* network_rhs in groups of W: groups [g0, g1) */
+static void simd_network_rhs_range(ws_t* ws, const double* X, double t, double* Xdot, elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
   const double *sq = NULL, *sv = NULL;
+  const elgen_int lo = v->groups[g0].i0, hi = g1 < v->ngroups ? v->groups[g1].i0 : ws->n;
 #if ELGEN_RHS_SUMS
-  for (elgen_int i = 0; i < ws->n; ++i) neighbour_sums(ws, X, i, v->sq + i * P, v->sv + i * P);
+  for (elgen_int i = lo; i < hi; ++i) neighbour_sums(ws, X, i, v->sq + i * P, v->sv + i * P);
   sq = v->sq; sv = v->sv;
 #endif
 #if ELGEN_FAST_NTT_RHS > 0
   for (elgen_int k = 0; k < v->nsrc_rhs; ++k) time_part_rhs(ws, v->src_rhs[k], t);
 #endif
-  (void)t;
+  (void)t; (void)lo; (void)hi;
   elgen_simd_args a = {X, XOFFS(ws), Xdot, sq, sv, ws->tau, ws->mem, ws->tt_rhs.v, v->tt_at_rhs, NULL};
-  v->rhs(&a, v->groups, v->ngroups);
+  v->rhs(&a, v->groups + g0, g1 - g0);
 }
 
-/* every follower's trigger value at t (state X, the sums in ws->sq, ws->sv), or NULL without the SIMD form */
-static const double* simd_triggers(ws_t* ws, const double* X, double t) {
+static void simd_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
+  simd_network_rhs_range(ws, X, t, Xdot, 0, ws->simd->ngroups);
+}
+
+/* the trigger values at t of groups [g0, g1) (state X, the sums in ws->sq, ws->sv) into ws->simd->f */
+static void simd_triggers_range(ws_t* ws, const double* X, double t, elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
-  if (!v) return NULL;
 #if ELGEN_FAST_NTT_TRIGGER > 0
   for (elgen_int k = 0; k < v->nsrc_trigger; ++k) time_part_trigger(ws, v->src_trigger[k], t);
 #endif
   (void)t;
   elgen_simd_args a = {X, XOFFS(ws), NULL, ws->sq, ws->sv, ws->tau, ws->mem, ws->tt_trigger.v, v->tt_at_trigger,
                        v->f};
-  v->trigger(&a, v->groups, v->ngroups);
+  v->trigger(&a, v->groups + g0, g1 - g0);
+}
+
+/* every follower's trigger value at t, or NULL without the SIMD form */
+static const double* simd_triggers(ws_t* ws, const double* X, double t) {
+  struct simd_ws* v = ws->simd;
+  if (!v) return NULL;
+  simd_triggers_range(ws, X, t, 0, v->ngroups);
   return v->f;
 }
 
@@ -245,14 +258,14 @@ static void simd_from_soa(double* base, const double* soa, const elgen_simd_grou
   }
 }
 
-/* one stage: the closed loop of every follower at the SoA state xin (time t) into kout */
-static void simd_stage(ws_t* ws, const double* xin, double t, double* kout) {
+/* one stage: the closed loop of groups [g0, g1) at the SoA state xin (time t) into kout */
+static void simd_stage(ws_t* ws, const double* xin, double t, double* kout, elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
   const int W = v->lanes;
   (void)W;
 #if ELGEN_RHS_SUMS     /* the stage's sums from the SoA state, in the order of neighbour_sums */
   const elgen_problem* pb = ws->pb;
-  for (elgen_int j = 0; j < v->ngroups; ++j) {
+  for (elgen_int j = g0; j < g1; ++j) {
     const elgen_simd_group* g = &v->groups[j];
     for (int l = 0; l < W; ++l) {
       const elgen_int i = g->i0 + (l < g->nl ? l : 0);
@@ -279,38 +292,53 @@ static void simd_stage(ws_t* ws, const double* xin, double t, double* kout) {
 #endif
 #if ELGEN_FAST_NTT_RHS > 0
   for (elgen_int k = 0; k < v->nsrc_rhs; ++k) time_part_rhs(ws, v->src_rhs[k], t);
-  for (elgen_int j = 0; j < v->ngroups; ++j)
+  for (elgen_int j = g0; j < g1; ++j)
     simd_to_soa(v->stt + v->groups[j].tb, ws->tt_rhs.v, &v->groups[j], W, elgen_fast_table[v->groups[j].s].ntt_rhs, 0,
                 v->tt_at_rhs);
 #endif
   (void)t;
   elgen_simd_soa a = {xin, kout, v->ssq, v->ssv, v->tau, v->mem, v->stt};
-  v->rhs_soa(&a, v->groups, v->ngroups);
+  v->rhs_soa(&a, v->groups + g0, g1 - g0);
 }
 
-/* rk4's four stages of a step from X (time t, step hk) into Xs (AoS), in SoA form: the arithmetic of rk4_step */
-static void simd_rk4_stages(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs) {
+/* rk4's four stages of a step from X (time t, step hk) into Xs (AoS), in SoA form, for groups [g0, g1): the
+   arithmetic of rk4_step. With threads, each runs its groups; a closed loop that reads the neighbours' stage
+   states makes them meet between stages. */
+static void simd_rk4_stages_range(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs,
+                                  elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
   const int W = v->lanes;
-  const elgen_int len = v->len_soa;
+  const elgen_int c0 = v->groups[g0].xb, c1 = g1 < v->ngroups ? v->groups[g1].xb : v->len_soa;
   double *xa = v->xa, *xs = v->xs, *k1 = v->k[0], *k2 = v->k[1], *k3 = v->k[2], *k4 = v->k[3];
   elgen_int c;
-  for (elgen_int j = 0; j < v->ngroups; ++j) {
+  for (elgen_int j = g0; j < g1; ++j) {
     const elgen_simd_group* g = &v->groups[j];
     simd_to_soa(xa + g->xb, X, g, W, states_of(g->s), NX, XOFFS(ws));
     simd_to_soa(v->tau + g->pb, ws->tau, g, W, P, P, NULL);
     if (NM) simd_to_soa(v->mem + g->mb, ws->mem, g, W, NM, NM, NULL);
   }
-  simd_stage(ws, xa, t, k1);
-  for (c = 0; c < len; ++c) xs[c] = xa[c] + 0.5 * hk * k1[c];
-  simd_stage(ws, xs, t + 0.5 * hk, k2);
-  for (c = 0; c < len; ++c) xs[c] = xa[c] + 0.5 * hk * k2[c];
-  simd_stage(ws, xs, t + 0.5 * hk, k3);
-  for (c = 0; c < len; ++c) xs[c] = xa[c] + hk * k3[c];
-  simd_stage(ws, xs, t_next, k4);
-  for (c = 0; c < len; ++c) xs[c] = xa[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
-  for (elgen_int j = 0; j < v->ngroups; ++j)
+  /* (a closed loop reading the sums: every stage state whole before it is read, read before it is written) */
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  simd_stage(ws, xa, t, k1, g0, g1);
+  for (c = c0; c < c1; ++c) xs[c] = xa[c] + 0.5 * hk * k1[c];
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  simd_stage(ws, xs, t + 0.5 * hk, k2, g0, g1);
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  for (c = c0; c < c1; ++c) xs[c] = xa[c] + 0.5 * hk * k2[c];
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  simd_stage(ws, xs, t + 0.5 * hk, k3, g0, g1);
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  for (c = c0; c < c1; ++c) xs[c] = xa[c] + hk * k3[c];
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  simd_stage(ws, xs, t_next, k4, g0, g1);
+  if (ELGEN_RHS_SUMS) par_sync(ws);
+  for (c = c0; c < c1; ++c) xs[c] = xa[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  for (elgen_int j = g0; j < g1; ++j)
     simd_from_soa(Xs, xs + v->groups[j].xb, &v->groups[j], W, states_of(v->groups[j].s), NX, XOFFS(ws));
+}
+
+static void simd_rk4_stages(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs) {
+  simd_rk4_stages_range(ws, X, t, hk, t_next, Xs, 0, ws->simd->ngroups);
 }
 
 #else   /* no SIMD form in this build */
