@@ -16,6 +16,7 @@ from test_fast_path import same_run
 from test_fleet_mixed import ADAPTIVE, VARIABLE
 
 X86 = platform.machine().lower() in ("x86_64", "amd64")
+CSRC_DIR = ROOT / "elgen" / "codegen" / "csrc"
 pytestmark = pytest.mark.skipif(not X86, reason="the SIMD form is built for x86-64")
 
 
@@ -149,10 +150,7 @@ _HARNESS = r"""
 #include <stdio.h>
 #include <string.h>
 #define ELGEN_W %(W)d
-typedef double elgen_vd __attribute__((vector_size(ELGEN_W * sizeof(double))));
-static inline elgen_vd elgen_vload(const double* p) { elgen_vd v; memcpy(&v, p, sizeof v); return v; }
-static inline void elgen_vstore(double* p, elgen_vd v) { memcpy(p, &v, sizeof v); }
-static inline elgen_vd elgen_vsplat(double c) { elgen_vd v; for (int l = 0; l < ELGEN_W; ++l) v[l] = c; return v; }
+#include "elgen_simd_math.h"
 %(kernel)s
 #include "scalar.c"
 int main(void) {
@@ -165,7 +163,7 @@ int main(void) {
     double* outs[%(NOUT)d];
     for (int o = 0; o < %(NOUT)d; ++o) outs[o] = out[o];
     const double* ins[2] = {xs + i, ys + i};
-    kern(ins, outs, (i / ELGEN_W) %% 3 == 2 ? ELGEN_W - 1 : ELGEN_W);
+    kern(ins, outs, (i / ELGEN_W) %% 3 == 2 ? ELGEN_W - 1 : ELGEN_W, 0);
     for (int l = 0; l < ELGEN_W - ((i / ELGEN_W) %% 3 == 2); ++l) {
       const double* a[2] = {xs + i + l, ys + i + l};
       double* r[%(NOUT)d];
@@ -207,8 +205,103 @@ def test_every_operation_equals_the_scalar_code(lanes, flag, ok, tmp_path):
     with open(tmp_path / "inputs.bin", "wb") as fh:
         fh.write(xs.tobytes() + ys.tobytes())
     (tmp_path / "main.c").write_text(_HARNESS % {"W": lanes, "kernel": k.text, "N": n, "NOUT": len(outs)})
-    cmd = ["gcc", *CFLAGS, flag, "-o", "main", "main.c", "-lm"]
+    cmd = ["gcc", *CFLAGS, flag, f"-I{CSRC_DIR}", "-o", "main", "main.c", "-lm"]
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     run = subprocess.run(["./main"], cwd=tmp_path, capture_output=True, text=True)
     assert run.returncode == 0 and "0 differences" in run.stdout, run.stdout
+
+
+# -- vector math (--math vector): elgen's vector sin and cos -------------------------------------------------------
+_VSINCOS = r"""
+#define _GNU_SOURCE
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#define ELGEN_W %(W)d
+#include "elgen_simd_math.h"
+int main(int argc, char** argv) {
+  long n = atol(argv[1]);
+  double* xs = malloc(sizeof(double) * n * 3);
+  FILE* f = fopen("x.bin", "rb");
+  if (fread(xs, sizeof(double), n, f) != (size_t)n) return 3;
+  for (long i = 0; i + ELGEN_W <= n; i += ELGEN_W) {
+    elgen_vd s, c;
+    elgen_vsincos(elgen_vload(xs + i), &s, &c, ELGEN_W);
+    elgen_vstore(xs + n + i, s); elgen_vstore(xs + 2 * n + i, c);
+  }
+  FILE* o = fopen("sc.bin", "wb");
+  fwrite(xs + n, sizeof(double), 2 * n, o);
+  fclose(o);
+  return 0;
+}
+"""
+
+
+def _vsincos(tmp_path, lanes, flag, xs):
+    from elgen.codegen.compiler import CFLAGS
+    (tmp_path / f"v{lanes}.c").write_text(_VSINCOS % {"W": lanes})
+    proc = subprocess.run(["gcc", *CFLAGS, flag, f"-I{CSRC_DIR}", "-o", f"v{lanes}", f"v{lanes}.c", "-lm"],
+                          cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    (tmp_path / "x.bin").write_bytes(xs.tobytes())
+    subprocess.run([f"./v{lanes}", str(len(xs))], cwd=tmp_path, check=True)
+    out = np.frombuffer((tmp_path / "sc.bin").read_bytes(), float)
+    return out[:len(xs)], out[len(xs):]
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None or not AVX2, reason="gcc and an AVX2 CPU are needed")
+def test_vector_sine_and_cosine_are_within_one_ulp_and_the_same_on_4_and_8_lanes(tmp_path):
+    import mpmath as mp
+    rng = np.random.default_rng(11)
+    n = 4096
+    xs = np.concatenate([rng.uniform(-np.pi, np.pi, n // 2), rng.uniform(-200, 200, n // 4),
+                         rng.uniform(-5e5, 5e5, n // 8), rng.uniform(-1e-3, 1e-3, n // 16),
+                         np.resize([0.0, -0.0, 5e-324, np.pi / 2, -np.pi, 3 * np.pi / 2, 1e6, -3e7, np.inf, -np.inf,
+                                    np.nan, 1e300, 524288.0, np.nextafter(np.pi / 4, 1)], n // 16)])
+    s4, c4 = _vsincos(tmp_path, 4, "-mavx2", xs)
+    if AVX512:
+        s8, c8 = _vsincos(tmp_path, 8, "-mavx512f", xs)
+        assert np.array_equal(s4, s8, equal_nan=True) and np.array_equal(c4, c8, equal_nan=True)
+    mp.mp.prec = 120
+    worst = 0.0
+    for x, s, c in zip(xs, s4, c4):
+        if not np.isfinite(x):
+            assert np.isnan(s) and np.isnan(c)
+            continue
+        for got, f in ((s, mp.sin), (c, mp.cos)):
+            ref = f(mp.mpf(float(x)))
+            if ref != 0:
+                worst = max(worst, float(abs(mp.mpf(float(got)) - ref)) / np.spacing(abs(float(ref))))
+    assert worst < 1.0, worst
+
+
+@pytest.mark.skipif(not FORMS, reason="the CPU has no AVX2")
+def test_vector_math_runs_are_close_and_the_same_for_every_width_and_thread_count(monkeypatch):
+    """Not bit-identical to the scalar path (sin and cos within an ulp of it), so said in the summary; the same run
+    with 4 or 8 lanes and any number of threads."""
+    monkeypatch.setenv("ELGEN_THREADS_MIN_AGENTS", "1")
+    from elgen.sim.bench_fleet import fleet_spec
+    spec = fleet_spec(20, "two_link").with_overrides({"simulation.output_step": 0.01})
+    b = elgen.codegen(spec)
+    ref = elgen.simulate(spec, build=b, t_end=0.4, simd="off")
+    runs = [elgen.simulate(spec, build=b, t_end=0.4, simd=s, math="vector", threads=t)
+            for s, t in [(f, 1) for f in FORMS] + [(FORMS[-1], 2)]]
+    ex = runs[0].summary["execution"]
+    assert ex["math"] == "vector" and ex["bit_identical_to_scalar"] is False and "vector sin and cos" in ex["note"]
+    assert all(same_run(runs[0], r) for r in runs[1:])
+    assert not same_run(ref, runs[0]) and np.abs(ref.x[ref.t <= 0.1] - runs[0].x[ref.t <= 0.1]).max() < 1e-12
+    off = elgen.simulate(spec, build=b, t_end=0.05, simd="off", math="vector")
+    assert off.summary["execution"]["math"] == "libm"          # vector math lives in the SIMD form only
+
+
+@pytest.mark.skipif(not FORMS, reason="the CPU has no AVX2")
+def test_cli_math_option(cli, tmp_path, monkeypatch):
+    import json
+    out = tmp_path / "run"
+    r = cli("simulate", PAPER / "sim2_directed.toml", "--t-end", "0.05", "--math", "vector", "--no-plots", "--out", out)
+    assert r.code == 0 and "vector sin and cos (not bit-identical to the scalar path)" in r.out, r
+    assert json.loads((out / "summary.json").read_text())["execution"]["math"] == "vector"
+    monkeypatch.setenv("ELGEN_MATH", "fast")
+    r = cli("simulate", PAPER / "sim2_directed.toml", "--t-end", "0.05", "--out", tmp_path / "r2")
+    assert r.code == 2 and "$ELGEN_MATH must be one of libm, vector" in r.err and "Traceback" not in r.err, r

@@ -36,6 +36,10 @@ def register(sub) -> None:
                    help="split the followers over N threads within each step (a number, or auto: the CPUs this "
                         "process may use; default 1, or $ELGEN_THREADS); only above the size where it pays, "
                         "the same run bit for bit")
+    p.add_argument("--math", choices=("libm", "vector"), default=None,
+                   help="libm (default, or $ELGEN_MATH): every function as the scalar code computes it (bit-identical "
+                        "runs); vector: the SIMD form takes elgen's vector sin and cos (error below one ulp): faster, "
+                        "but the run differs from the scalar path by rounding")
     p.set_defaults(run=run)
 
 
@@ -73,7 +77,8 @@ def report(s: dict, as_json: bool = False) -> None:
     if ex:
         form = {"simd": f"the SIMD form ({ex['simd_isa']}, {ex['simd_lanes']} lanes)", "fast": "the scalar fast path",
                 "general": "the general functions"}[ex["form"]]
-        print(f"executed with {form} on {ex['threads']} thread{'s' if ex['threads'] != 1 else ''}")
+        math = ", elgen's vector sin and cos (not bit-identical to the scalar path)" if ex.get("math") == "vector" else ""
+        print(f"executed with {form}{math} on {ex['threads']} thread{'s' if ex['threads'] != 1 else ''}")
 
 
 def exit_code(s: dict, folder, command: str = "simulate") -> int:
@@ -95,13 +100,13 @@ def run(args) -> int:
         from ..errors import SpecError
         from ..sim import simulate
         from ..sim.execution import Execution
-        how = Execution.resolve(args.simd, args.threads)          # bad values: exit 2 before building
+        how = Execution.resolve(args.simd, args.threads, args.math)   # bad values: exit 2 before building
         spec = load(args)
         if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
             raise SpecError(f"--t-end must be a positive number, got {args.t_end}", file="command line")
         b = codegen(spec, out=args.codegen_dir, say=say, with_law=False)
         res = simulate(spec, method=args.method, t_end=args.t_end, build=b, progress=True, simd=how.simd_name,
-                       threads=how.threads)
+                       threads=how.threads, math=how.math)
         folder = Path(args.out) if args.out else root_folder(args.codegen_dir) / "runs" / spec.name
         report(res.summary, args.json)        # the run's own report first; the figures take longer
         sys.stdout.flush()

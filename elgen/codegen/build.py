@@ -57,7 +57,7 @@ from .simd import ISAS, SIMD_SOURCE, NotVectorizable, isa_unit, simd_source
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_driver_threads.c",
               "elgen_driver_threads_dopri5.c", "elgen_controller.h",
               "elgen_controller.c",
-              "elgen_simd.h")
+              "elgen_simd.h", "elgen_simd_math.h", "elgen_simd_stages.c")
 ABI_VERSION = 7
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
 _LOADED: dict[str, ctypes.CDLL] = {}
@@ -456,6 +456,13 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
         (tmp / "elgen_structures.h").write_text(structures_header(laws, agents))
     simd_on = ("/* the SIMD form (elgen_simd.h): elgen_simd_<isa>.c, compiled beside it; a unity file without this\n"
                "   line (an FMU's) runs the scalar fast path */\n#define ELGEN_SIMD_FORM 1\n") if simd_c else ""
+    if simd_c:
+        per = fast_info.get("simd", {}).get("functions", {})
+        per = per.get("structures", [per]) if isinstance(per, dict) else per
+        mem = any(p.get("rhs", {}).get("reads_memory") for p in per)
+        simd_on += f"#define ELGEN_SIMD_RHS_MEM {int(mem)}   /* a closed loop reads the event memory */\n"
+        simd_on += (f"#define ELGEN_SIMD_RK4_LOCAL {int(bool(fast_info['simd'].get('functions', {}).get('rk4_by_group')))}"
+                    "   /* rk4 a group at a time */\n")
     simd_on += ("/* threads (elgen_driver_threads.c), and the cost of one follower's closed loop in instructions (the\n"
                 "   size from which they pay) */\n#define ELGEN_THREADS_FORM 1\n"
                 f"#define ELGEN_RHS_COST {_rhs_cost(laws, fast_info)}\n")

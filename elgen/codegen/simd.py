@@ -9,7 +9,9 @@ copysign, comparisons, sign, if-else-zero) lane by lane over every lane (the com
 instructions with the same results), and the transcendental functions (sin, cos, exp, pow, ...) by libm, lane
 by lane over the active lanes only, exactly as the scalar code calls them (sin and cos of one value by one
 sincos call, which glibc computes with the code of sin and cos). So a lane computes bit for bit what the scalar
-fast function computes for its follower (tests/test_simd.py checks whole runs).
+fast function computes for its follower (tests/test_simd.py checks whole runs). With vector math (elgen_exec.math
+= 1, ``--math vector``), sin and cos are elgen_vsincos of elgen_simd.h instead, all lanes at once (error below one
+ulp; not bit-identical to libm, so neither are such runs).
 
 The C text is compiled once per instruction set with ELGEN_W set (4 lanes with -mavx2, 8 with -mavx512f); the
 driver picks one at run time from the CPU (elgen_simd.h). The generated per-structure group functions gather a
@@ -109,12 +111,22 @@ def kernel(f: ca.Function, name: str) -> Kernel:
             if x not in done_pair:
                 s, c = f"s{x}", f"c{x}"
                 body += [f"  elgen_vd {s} = {var(x)}, {c} = {var(x)};",
-                         f"  for (int l = 0; l < nl; ++l) {{ double s_, c_; sincos({var(x)}[l], &s_, &c_); "
+                         f"  if (vm) elgen_vsincos({var(x)}, &{s}, &{c}, nl);",
+                         f"  else for (int l = 0; l < nl; ++l) {{ double s_, c_; sincos({var(x)}[l], &s_, &c_); "
                          f"{s}[l] = s_; {c}[l] = c_; }}",
                          f"  for (int l = nl; l < ELGEN_W; ++l) {{ {s}[l] = {s}[0]; {c}[l] = {c}[0]; }}"]
                 done_pair[x] = (s, c)
                 libm += 1
             body.append(f"  const elgen_vd v{k} = {done_pair[x][0 if op == ca.OP_SIN else 1]};")
+        elif op in (ca.OP_SIN, ca.OP_COS):         # alone: libm's sin or cos, or the vector pair's one half
+            expr = _LIBM[op].format(a=f"{var(a[0])}[l]")
+            other = "vd_unused_" + str(k)
+            body += [f"  elgen_vd v{k} = {var(a[0])};",
+                     f"  if (vm) {{ elgen_vd {other}; elgen_vsincos({var(a[0])}, "
+                     + (f"&v{k}, &{other}" if op == ca.OP_SIN else f"&{other}, &v{k}") + f", nl); (void){other}; }}",
+                     f"  else for (int l = 0; l < nl; ++l) v{k}[l] = {expr};",
+                     f"  for (int l = nl; l < ELGEN_W; ++l) v{k}[l] = v{k}[0];"]
+            libm += 1
         elif op in _EXACT or op in _LIBM:
             expr = (_EXACT.get(op) or _LIBM[op]).format(a=f"{var(a[0])}[l]", b=f"{var(a[-1])}[l]")
             lanes = "ELGEN_W" if op in _EXACT else "nl"
@@ -124,9 +136,10 @@ def kernel(f: ca.Function, name: str) -> Kernel:
             libm += op in _LIBM
         else:
             raise NotVectorizable(f"{f.name()}: operation {op} (instruction {k}) has no SIMD form")
-    text = (f"/* {f.name()} over ELGEN_W followers: {n} instructions, {libm} libm call(s) per lane */\n"
-            f"static inline void {name}(const double* const* in, double* const* out, int nl) {{\n"
-            + "\n".join(body) + "\n  (void)nl;\n}\n")
+    text = (f"/* {f.name()} over ELGEN_W followers: {n} instructions, {libm} libm call(s) per lane (vm: sin and cos\n"
+            f"   by elgen_vsincos instead) */\n"
+            f"static inline void {name}(const double* const* in, double* const* out, int nl, int vm) {{\n"
+            + "\n".join(body) + "\n  (void)nl; (void)vm;\n}\n")
     return Kernel(name=name, text=text, libm_calls=libm, instructions=n)
 
 
@@ -172,7 +185,7 @@ def group_function(f: ca.Function, fn: str, s: int, kname: str, mixed: bool) -> 
             + "  for (int l = 0; l < ELGEN_W; ++l) {\n    const elgen_int i = g->i0 + (l < g->nl ? l : 0);\n"
             + "\n".join(gather) + "\n  }\n"
             + f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{o_}};\n"
-            + f"  {kname}(in, out, g->nl);\n" + scatter + "\n}\n")
+            + f"  {kname}(in, out, g->nl, a->vecmath);\n" + scatter + "\n}\n")
 
 
 _SOA = {"x": "a->x + g->xb", "sq": "a->sq + g->pb", "sv": "a->sv + g->pb", "tau": "a->tau + g->pb",
@@ -186,35 +199,149 @@ def soa_function(f: ca.Function, s: int, kname: str) -> str:
     ins = [_SOA[nm] if i in used and f.size1_in(i) > 0 else "0" for i, nm in enumerate(names)]
     return (f"static void ELGEN_SIMD(elgen_s{s}_rhs_soa)(const elgen_simd_soa* a, const elgen_simd_group* g) {{\n"
             f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{a->xdot + g->xb}};\n"
-            f"  {kname}(in, out, g->nl);\n}}\n")
+            f"  {kname}(in, out, g->nl, a->vecmath);\n}}\n")
+
+
+def rk4_local(f: ca.Function) -> bool:
+    """Whether a closed loop reads its own follower only (no neighbour sums, no time-only values): then rk4's four
+    stages of a group need nothing from the others and run one group at a time (rk4_group_function)."""
+    names, used = f.name_in(), _used_inputs(f)
+    return not any(names.index(nm) in used and f.size1_in(names.index(nm)) > 0 for nm in ("sq", "sv", "tt")
+                   if nm in names)
+
+
+def rk4_group_function(f: ca.Function, s: int, kname: str, mixed: bool) -> str:
+    """Structure ``s``'s whole rk4 step for one group, on stack blocks (the closed loop reads its own follower
+    only, rk4_local): the group's rows in, the four stages with rk4_step's combinations entry for entry, the new
+    state's check, the active lanes' rows out. Returns 1 when an entry is not finite or beyond lim."""
+    names, used = f.name_in(), _used_inputs(f)
+    nx = f.size1_in(names.index("x"))
+    ins, decl, gather = [], [f"  ELGEN_ALIGN double x0[{nx} * ELGEN_W], xs[{nx} * ELGEN_W], k1[{nx} * ELGEN_W], "
+                             f"k2[{nx} * ELGEN_W], k3[{nx} * ELGEN_W], k4[{nx} * ELGEN_W];"], []
+    row = "a->xoff[i]" if mixed else f"i * {nx}"
+    gather.append(f"    {{ const double* r = a->x + {row}; for (int e = 0; e < {nx}; ++e) x0[e * ELGEN_W + l] = r[e]; }}")
+    for i, nm in enumerate(names):
+        if nm == "x":
+            ins.append("x0")
+        elif i not in used or f.size1_in(i) == 0:
+            ins.append("0")
+        elif nm in _BLOCKS:
+            ins.append(_BLOCKS[nm].format(fn="rhs"))
+        else:                                          # tau, m
+            w = f.size1_in(i)
+            base = {"tau": "a->tau", "m": "a->mem"}[nm]
+            decl.append(f"  ELGEN_ALIGN double {nm}_[{w} * ELGEN_W];")
+            gather.append(f"    {{ const double* r = {base} + i * {w}; for (int e = 0; e < {w}; ++e) "
+                          f"{nm}_[e * ELGEN_W + l] = r[e]; }}")
+            ins.append(f"{nm}_")
+    ix, n = names.index("x"), f"{nx} * ELGEN_W"
+    return (f"static int ELGEN_SIMD(elgen_s{s}_rk4_group)(const elgen_simd_rk4* a, const elgen_simd_group* g) {{\n"
+            + "\n".join(decl) + "\n  for (int l = 0; l < ELGEN_W; ++l) {\n"
+            "    const elgen_int i = g->i0 + (l < g->nl ? l : 0);\n" + "\n".join(gather) + "\n  }\n"
+            f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{k1}};\n"
+            f"  {kname}(in, out, g->nl, a->vecmath);\n"
+            f"  for (int e = 0; e < {n}; ++e) xs[e] = x0[e] + a->half * k1[e];\n"
+            f"  in[{ix}] = xs; out[0] = k2;\n  {kname}(in, out, g->nl, a->vecmath);\n"
+            f"  for (int e = 0; e < {n}; ++e) xs[e] = x0[e] + a->half * k2[e];\n"
+            f"  out[0] = k3;\n  {kname}(in, out, g->nl, a->vecmath);\n"
+            f"  for (int e = 0; e < {n}; ++e) xs[e] = x0[e] + a->hk * k3[e];\n"
+            f"  out[0] = k4;\n  {kname}(in, out, g->nl, a->vecmath);\n"
+            "  int bad = 0;\n"
+            f"  for (int e = 0; e < {n}; ++e) {{\n"
+            "    const double v = x0[e] + a->sixth * (k1[e] + 2.0 * k2[e] + 2.0 * k3[e] + k4[e]);\n"
+            "    xs[e] = v;\n    bad |= !(fabs(v) <= a->lim);\n  }\n"
+            f"  for (int l = 0; l < g->nl; ++l) {{ const elgen_int i = g->i0 + l; double* r = a->xs + {row}; "
+            f"for (int e = 0; e < {nx}; ++e) r[e] = xs[e * ELGEN_W + l]; }}\n"
+            "  return bad;\n}\n")
+
+
+def trigger_round_function(f: ca.Function, s: int, kname: str, mixed: bool) -> str:
+    """Structure ``s``'s trigger round for one group: each lane's neighbour sums formed here, in the order and with
+    the arithmetic of the driver's neighbour_sums (into the SoA blocks, and into the driver's rows for the holds),
+    the other inputs gathered, the kernel, the trigger values."""
+    names, used = f.name_in(), _used_inputs(f)
+    p = f.size1_in(names.index("sq"))
+    xw = f.size1_in(names.index("x"))
+    row = "a->xoff[i]" if mixed else f"i * {xw}"
+    nrow = "a->xoff[j - 1]" if mixed else f"(j - 1) * {xw}"
+    decl = [f"  ELGEN_ALIGN double sq_[{p} * ELGEN_W], sv_[{p} * ELGEN_W];"]
+    gather, ins = [], []
+    for i, nm in enumerate(names):
+        if nm in ("sq", "sv"):
+            ins.append(f"{nm}_")
+        elif i not in used or f.size1_in(i) == 0:
+            ins.append("0")
+        elif nm in _BLOCKS:
+            ins.append(_BLOCKS[nm].format(fn="trigger"))
+        else:                                          # x, m, tt
+            w = f.size1_in(i)
+            base, r = {"x": ("a->x", row), "m": ("a->mem", f"i * {w}"), "tt": ("a->tt", "a->tt_at[i]")}[nm]
+            decl.append(f"  ELGEN_ALIGN double {nm}_[{w} * ELGEN_W];")
+            gather.append(f"    {{ const double* r = {base} + {r}; for (int e = 0; e < {w}; ++e) {nm}_[e * ELGEN_W + l] = r[e]; }}")
+            ins.append(f"{nm}_")
+    sums = (f"    const double* xi = a->x + {row};\n"
+            f"    double aq[{p}], av[{p}];\n"
+            f"    for (int c = 0; c < {p}; ++c) {{ aq[c] = 0.0; av[c] = 0.0; }}\n"
+            "    for (elgen_int e = a->indptr[i + 1]; e < a->indptr[i + 2]; ++e) {\n"
+            "      const elgen_int j = a->indices[e];\n      const double w = a->weights[e];\n"
+            f"      if (j == 0) {{\n        for (int c = 0; c < {p}; ++c) {{ aq[c] += w * (xi[c] - a->q0[c]); "
+            f"av[c] += w * xi[{p} + c]; }}\n"
+            f"      }} else {{\n        const double* xj = a->x + {nrow};\n"
+            f"        for (int c = 0; c < {p}; ++c) {{ aq[c] += w * (xi[c] - xj[c]); "
+            f"av[c] += w * (xi[{p} + c] - xj[{p} + c]); }}\n      }}\n    }}\n"
+            f"    for (int c = 0; c < {p}; ++c) {{ sq_[c * ELGEN_W + l] = aq[c]; sv_[c * ELGEN_W + l] = av[c]; }}\n"
+            f"    if (l < g->nl) for (int c = 0; c < {p}; ++c) {{ a->sq[i * {p} + c] = aq[c]; a->sv[i * {p} + c] = av[c]; }}\n")
+    return (f"static void ELGEN_SIMD(elgen_s{s}_trigger_round)(const elgen_simd_trig* a, const elgen_simd_group* g) {{\n"
+            + "\n".join(decl) + f"\n  ELGEN_ALIGN double o_[ELGEN_W];\n"
+            "  for (int l = 0; l < ELGEN_W; ++l) {\n    const elgen_int i = g->i0 + (l < g->nl ? l : 0);\n"
+            + sums + "\n".join(gather) + "\n  }\n"
+            f"  const double* in[{len(ins)}] = {{{', '.join(ins)}}};\n  double* out[1] = {{o_}};\n"
+            f"  {kname}(in, out, g->nl, a->vecmath);\n"
+            "  for (int l = 0; l < g->nl; ++l) a->f[g->i0 + l] = o_[l];\n}\n")
 
 
 def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tuple[str, dict]:
     """elgen_simd_kernels.c: for every structure its rhs and trigger kernels and group functions, and the two
     entry points the driver calls (per ISA: ELGEN_SIMD appends the ISA's suffix). Raises NotVectorizable."""
     by_name = {f.name(): f for f in fast}
-    parts, info = [], []
+    parts, info, locals_ = [], [], []
     for s, pre in enumerate(prefixes):
         per = {}
         for fn in ("rhs", "trigger"):
             f = by_name[f"{pre}{fn}_fast"]
             k = kernel(f, f"ELGEN_SIMD(elgen_s{s}_{fn}_kernel)")
-            parts += [k.text, group_function(f, fn, s, k.name, mixed)]
+            parts.append(k.text)
+            if fn == "trigger":
+                parts.append(trigger_round_function(f, s, k.name, mixed))
             if fn == "rhs":
+                parts.append(group_function(f, fn, s, k.name, mixed))
                 parts.append(soa_function(f, s, k.name))
-            per[fn] = {"instructions": k.instructions, "libm_calls_per_lane": k.libm_calls}
+                local = rk4_local(f)
+                if local:
+                    parts.append(rk4_group_function(f, s, k.name, mixed))
+                locals_.append(local)
+            per[fn] = {"instructions": k.instructions, "libm_calls_per_lane": k.libm_calls,
+                       "reads_memory": f.name_in().index("m") in _used_inputs(f) if "m" in f.name_in() else False}
         info.append(per)
-    for fn, kind, args in (("rhs", "group", "elgen_simd_args"), ("trigger", "group", "elgen_simd_args"),
-                           ("rhs", "soa", "elgen_simd_soa")):
+    for fn, kind, args in (("rhs", "group", "elgen_simd_args"), ("rhs", "soa", "elgen_simd_soa"),
+                           ("trigger", "round", "elgen_simd_trig")):
         cases = " ".join(f"case {s}: ELGEN_SIMD(elgen_s{s}_{fn}_{kind})(a, g + j); break;" for s in range(len(prefixes)))
-        entry = f"elgen_simd_{fn}" + ("_soa" if kind == "soa" else "")
+        entry = f"elgen_simd_{fn}" + {"group": "", "soa": "_soa", "round": "_round"}[kind]
         parts.append(f"void ELGEN_SIMD({entry})(const {args}* a, const elgen_simd_group* g, "
                      f"elgen_int ng) {{\n  for (elgen_int j = 0; j < ng; ++j)\n    switch (g[j].s) {{ {cases} "
                      f"default: break; }}\n}}\n")
+    if all(locals_):                             # rk4 a group at a time (every closed loop reads its own follower)
+        cases = " ".join(f"case {s}: bad |= ELGEN_SIMD(elgen_s{s}_rk4_group)(a, g + j); break;"
+                         for s in range(len(prefixes)))
+        parts.append("int ELGEN_SIMD(elgen_simd_rk4_local)(const elgen_simd_rk4* a, const elgen_simd_group* g, "
+                     f"elgen_int ng) {{\n  int bad = 0;\n  for (elgen_int j = 0; j < ng; ++j)\n    switch (g[j].s) "
+                     f"{{ {cases} default: break; }}\n  return bad;\n}}\n")
     head = ("/* The SIMD form of the fast path (elgen/codegen/simd.py): generated; compiled once per instruction set by\n"
             "   elgen_simd_<isa>.c, which sets ELGEN_W (lanes) and ELGEN_SIMD (the names' suffix). */\n"
             '#include "elgen_simd.h"\n\n')
-    return head + "\n".join(parts), {"structures": info} if mixed else info[0]
+    out = {"structures": info} if mixed else dict(info[0])
+    out["rk4_by_group"] = all(locals_)
+    return head + "\n".join(parts), out
 
 
 def isa_unit(isa: str) -> str:
@@ -222,4 +349,5 @@ def isa_unit(isa: str) -> str:
     lanes, flags = ISAS[isa]
     return (f"/* The SIMD form for {isa} ({lanes} lanes; compiled with {' '.join(flags)}; run only where the CPU has it) */\n"
             "#define _GNU_SOURCE   /* sincos */\n"
-            f"#define ELGEN_W {lanes}\n#define ELGEN_SIMD(name) name##_{isa}\n#include \"{SIMD_SOURCE}_kernels.c\"\n")
+            f"#define ELGEN_W {lanes}\n#define ELGEN_SIMD(name) name##_{isa}\n#include \"{SIMD_SOURCE}_kernels.c\"\n"
+            f"#include \"{SIMD_SOURCE}_stages.c\"\n")

@@ -52,8 +52,9 @@ class Result(ctypes.Structure):
 
 class Exec(ctypes.Structure):
     """elgen_exec of elgen_api.h: how a run is executed (the SIMD form, threads) and what ran."""
-    _fields_ = [("simd", c_int), ("threads", c_int), ("min_agents", c_int), ("simd_lanes", c_int),
-                ("threads_used", c_int), ("simd_isa", ctypes.c_char * 16), ("note", ctypes.c_char * 128)]
+    _fields_ = [("simd", c_int), ("threads", c_int), ("min_agents", c_int), ("math", c_int), ("math_used", c_int),
+                ("simd_lanes", c_int), ("threads_used", c_int), ("simd_isa", ctypes.c_char * 16),
+                ("note", ctypes.c_char * 128)]
 
 
 @dataclass
@@ -116,6 +117,7 @@ class RawRun:
     simd_isa: str = ""
     threads: int = 1
     exec_note: str = ""
+    vector_math: bool = False
 
 
 def _ptr(a: np.ndarray, kind):
@@ -138,7 +140,7 @@ def _unpack(flat: np.ndarray, widths: np.ndarray, width: int) -> np.ndarray:
 
 def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
         progress: Callable[[float, float], None] | None = None, fleet=None, simd: int = -1, threads: int = 1,
-        min_agents: int = 0) -> RawRun:
+        min_agents: int = 0, math: int = 0) -> RawRun:
     """Run one simulation in the compiled library ``lib``. ``fleet``: the FleetInputs of a mixed build
     (x0, par, gains are then its padded rows; the state output comes back padded with NaN). ``simd``,
     ``threads``, ``min_agents``: elgen_exec's (elgen/sim/execution.py; the results do not depend on them)."""
@@ -185,7 +187,7 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  ev_agent=_ptr(ev_agent, P_int), ev_time=_ptr(ev_time, P_dbl), ev_step=_ptr(ev_step, P_int),
                  ev_delivery=_ptr(ev_delivery, P_dbl) if ev_delivery is not None else None,
                  x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl))
-    ex = Exec(simd=int(simd), threads=int(threads), min_agents=int(min_agents))
+    ex = Exec(simd=int(simd), threads=int(threads), min_agents=int(min_agents), math=int(math))
     fn = lib.elgen_simulate_ex
     fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result), ctypes.POINTER(Exec)]
     fn.restype = ctypes.c_int
@@ -230,4 +232,5 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   rejected=int(res.rejected), t_final=float(res.t_final), status=status,
                   status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
                   wall_time_s=wall, fast_path=bool(res.fast_path), simd_lanes=int(ex.simd_lanes),
-                  simd_isa=ex.simd_isa.decode(), threads=int(ex.threads_used), exec_note=ex.note.decode(errors="replace"))
+                  simd_isa=ex.simd_isa.decode(), threads=int(ex.threads_used), exec_note=ex.note.decode(errors="replace"),
+                  vector_math=bool(ex.math_used))

@@ -7,6 +7,10 @@ elgen_api.h). None of it changes a result: every form and thread count gives the
 split over the threads within each step, but only when every thread gets at least ``min_agents`` followers
 (the measured crossover, elgen_driver_threads.c, scaled by the size of the closed loop; $ELGEN_THREADS_MIN_AGENTS
 sets it), so small networks run on one thread whatever is asked.
+``math``: "libm" (default; $ELGEN_MATH): every function as the scalar code computes it, runs bit-identical to the
+scalar path; "vector": in the SIMD form, sin and cos by elgen's vector functions (elgen_simd_math.h, error below
+one ulp): faster, but the runs differ from the scalar path by rounding (and then by the event-triggered loop's
+amplification of it), so they are not bit-identical to it; they are the same with 4 or 8 lanes and any threads.
 """
 from __future__ import annotations
 
@@ -16,7 +20,8 @@ from dataclasses import dataclass
 from ..errors import SpecError
 
 SIMD = {"auto": -1, "off": 0, "avx2": 4, "avx512": 8}
-ENV_SIMD, ENV_THREADS, ENV_MIN_AGENTS = "ELGEN_SIMD", "ELGEN_THREADS", "ELGEN_THREADS_MIN_AGENTS"
+MATH = {"libm": 0, "vector": 1}
+ENV_SIMD, ENV_THREADS, ENV_MIN_AGENTS, ENV_MATH = "ELGEN_SIMD", "ELGEN_THREADS", "ELGEN_THREADS_MIN_AGENTS", "ELGEN_MATH"
 MAX_THREADS = 256
 
 
@@ -26,9 +31,11 @@ class Execution:
     threads: int = 1
     simd_name: str = "auto"
     min_agents: int = 0       # followers per thread from which threads are used (0: the library's estimate)
+    math: str = "libm"
 
     @classmethod
-    def resolve(cls, simd=None, threads=None, *, simd_key: str = "--simd", threads_key: str = "--threads"):
+    def resolve(cls, simd=None, threads=None, math=None, *, simd_key: str = "--simd", threads_key: str = "--threads",
+                math_key: str = "--math"):
         """From the arguments, else the environment, else the defaults; SpecError naming the option (or the
         environment variable) for a bad value."""
         if simd is None:
@@ -49,7 +56,13 @@ class Execution:
             if min_agents < 1:
                 raise SpecError(f"${ENV_MIN_AGENTS} must be a positive whole number of followers, got {env!r}",
                                 key=f"${ENV_MIN_AGENTS}")
-        return cls(simd=SIMD[name], threads=parse_threads(threads, threads_key), simd_name=name, min_agents=min_agents)
+        if math is None:
+            math, math_key = (os.environ[ENV_MATH], f"${ENV_MATH}") if os.environ.get(ENV_MATH) else ("libm", math_key)
+        mname = str(math).strip().lower()
+        if mname not in MATH:
+            raise SpecError(f"{math_key} must be one of {', '.join(MATH)}, got {math!r}", key=math_key)
+        return cls(simd=SIMD[name], threads=parse_threads(threads, threads_key), simd_name=name, min_agents=min_agents,
+                   math=mname)
 
 
 def available_cpus() -> int:
@@ -78,4 +91,5 @@ def summary(raw, asked: Execution) -> dict:
     form = ("simd" if raw.simd_lanes else "fast") if raw.fast_path else "general"
     return {"form": form, "simd_isa": raw.simd_isa or None, "simd_lanes": int(raw.simd_lanes),
             "simd_asked": asked.simd_name, "threads": int(raw.threads), "threads_asked": int(asked.threads),
-            "note": raw.exec_note}
+            "math": "vector" if raw.vector_math else "libm", "math_asked": asked.math,
+            "bit_identical_to_scalar": not raw.vector_math, "note": raw.exec_note}

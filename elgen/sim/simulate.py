@@ -91,7 +91,7 @@ def stderr_progress(t_end: float) -> Callable[[float, float], None]:
 def simulate(spec, method: str | None = None, t_end: float | None = None, *,
              codegen_dir: str | os.PathLike | None = None, overrides=None,
              progress: bool | Callable[[float, float], None] | None = None, build=None, simd: str | None = None,
-             threads: int | str | None = None) -> SimResult:
+             threads: int | str | None = None, math: str | None = None) -> SimResult:
     """Simulate ``spec`` (a Spec or a path to one) with the compiled driver.
 
     ``method`` / ``t_end`` override the spec's; ``overrides`` are ``--set``-style dotted keys;
@@ -100,9 +100,10 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
     runs longer than a few seconds (or pass a callable ``f(t, wall_s)``). The result's ``status`` says how
     the run ended (it does not raise for diverged / zeno_suspected / limits); save it with ``.save(dir)``.
     ``simd`` ("auto", "avx2", "off"; $ELGEN_SIMD) and ``threads`` (a number or "auto"; $ELGEN_THREADS) say how
-    the driver executes it (elgen/sim/execution.py); the run is the same bit for bit either way."""
+    the driver executes it (elgen/sim/execution.py); the run is the same bit for bit either way. ``math="vector"``
+    ($ELGEN_MATH) lets the SIMD form take elgen's vector sin and cos: faster, not bit-identical."""
     from .execution import Execution
-    how = Execution.resolve(simd, threads, simd_key="simd", threads_key="threads")
+    how = Execution.resolve(simd, threads, math, simd_key="simd", threads_key="threads", math_key="math")
     from ..codegen import codegen
     from ..spec import Spec, load_spec
     if not isinstance(spec, Spec):
@@ -128,7 +129,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
     lib = b.load()
     show = stderr_progress(s.t_end) if progress is True else (progress or None)
     raw = run(lib, sizes, spec.network.csr(), ri.q0, ri.x0, ri.par, ri.gains, s, progress=show, fleet=fleet,
-              simd=how.simd, threads=how.threads, min_agents=how.min_agents)
+              simd=how.simd, threads=how.threads, min_agents=how.min_agents, math=1 if how.math == "vector" else 0)
     if progress is True and getattr(show, "tty", False) and raw.wall_time_s >= show.after:
         sys.stderr.write("\n")
     p = law.p

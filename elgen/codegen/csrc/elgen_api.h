@@ -149,7 +149,10 @@ typedef struct {
                                 CPU runs (the default), 0 off, 4 at most 4 lanes (AVX2), 8 at most 8 (AVX-512F) */
   elgen_int threads;         /* followers partitioned over this many threads within each step (<= 1: one) */
   elgen_int min_agents;      /* threads only when every thread gets at least this many followers (0: the
-                                library's default, ELGEN_THREADS_MIN_AGENTS) */
+                                library's estimate from ELGEN_THREADS_WORK and the closed loop's size) */
+  elgen_int math;            /* 0: libm (bit-identical, the default); 1: in the SIMD form, sin and cos by elgen's
+                                vector functions (elgen_simd.h: error below one ulp, NOT bit-identical) */
+  elgen_int math_used;       /* out: 1 when the vector sin and cos ran */
   elgen_int simd_lanes;      /* out: lanes of the SIMD form that ran, 0 scalar */
   elgen_int threads_used;    /* out */
   char simd_isa[16];         /* out: "avx512", "avx2" or "" */

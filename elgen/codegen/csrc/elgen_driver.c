@@ -1209,14 +1209,15 @@ int elgen_simulate(const elgen_problem* pb, elgen_result* res) { return elgen_si
 
 /* how a run is executed (ex NULL: the defaults): the SIMD form, threads; what ran is written back */
 static int exec_setup(ws_t* ws, elgen_exec* ex) {
-  if (ex) { ex->simd_lanes = 0; ex->threads_used = 1; ex->simd_isa[0] = 0; ex->note[0] = 0; }
-  if (!simd_setup(ws, ex ? (int)ex->simd : -1, ex)) {
+  if (ex) { ex->simd_lanes = 0; ex->threads_used = 1; ex->math_used = 0; ex->simd_isa[0] = 0; ex->note[0] = 0; }
+  if (!simd_setup(ws, ex ? (int)ex->simd : -1, ex ? (int)ex->math : 0, ex)) {
     snprintf(ws->res->message, sizeof ws->res->message, "out of memory for the SIMD form");
     ws->res->status = ELGEN_NO_MEMORY;
     return 0;
   }
   if (ex && ws->simd) {
     ex->simd_lanes = ws->simd->lanes;
+    ex->math_used = ws->simd->vecmath;
     snprintf(ex->simd_isa, sizeof ex->simd_isa, "%s", ws->simd->isa);
   }
   if (!par_setup(ws, ex ? (int)ex->threads : 1, ex ? ex->min_agents : 0, ex)) {

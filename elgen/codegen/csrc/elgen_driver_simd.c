@@ -11,14 +11,26 @@
 
 #if SIMD_FORM
 #include "elgen_simd.h"
+#ifndef ELGEN_SIMD_RHS_MEM         /* (elgen_lib.c says whether a closed loop reads the event memory) */
+#define ELGEN_SIMD_RHS_MEM 1
+#endif
+#ifndef ELGEN_SIMD_RK4_LOCAL       /* (and whether every closed loop reads its own follower only) */
+#define ELGEN_SIMD_RK4_LOCAL 0
+#endif
 
 static void par_sync(ws_t* ws);     /* the threads of a phase meet (elgen_driver_threads.c; nothing on one thread) */
 
 struct simd_ws {
   int lanes;                          /* 4 or 8 */
+  int vecmath;                        /* sin and cos by elgen_vsincos (elgen_exec.math = 1) */
+  int bad;                            /* the last step's new state failed the check (one thread) */
   const char* isa;
-  elgen_simd_fn rhs, trigger;
+  elgen_simd_fn rhs;
   elgen_simd_soa_fn rhs_soa;
+  elgen_simd_axpy_fn axpy;
+  elgen_simd_rk4_fn rk4_local;
+  elgen_simd_trig_fn trigger_round;
+  elgen_simd_final_fn final;
   /* rk4's stages in structure-of-arrays form (simd_rk4_stages): the state, the stage state, the stage
      derivatives (len_soa each), held inputs, memories, sums and time-only values (per group blocks) */
   elgen_int len_soa;
@@ -38,13 +50,21 @@ struct simd_ws {
 static int simd_choose(int want, struct simd_ws* v) {
   __builtin_cpu_init();
   if ((want < 0 || want >= 8) && __builtin_cpu_supports("avx512f")) {
-    v->isa = "avx512"; v->rhs = elgen_simd_rhs_avx512; v->trigger = elgen_simd_trigger_avx512;
-    v->rhs_soa = elgen_simd_rhs_soa_avx512;
+    v->isa = "avx512"; v->rhs = elgen_simd_rhs_avx512;
+    v->rhs_soa = elgen_simd_rhs_soa_avx512; v->axpy = elgen_simd_axpy_avx512; v->final = elgen_simd_rk4_final_avx512;
+    v->trigger_round = elgen_simd_trigger_round_avx512;
+#if ELGEN_SIMD_RK4_LOCAL
+    v->rk4_local = elgen_simd_rk4_local_avx512;
+#endif
     return v->lanes = 8;
   }
   if ((want < 0 || want >= 4) && __builtin_cpu_supports("avx2")) {
-    v->isa = "avx2"; v->rhs = elgen_simd_rhs_avx2; v->trigger = elgen_simd_trigger_avx2;
-    v->rhs_soa = elgen_simd_rhs_soa_avx2;
+    v->isa = "avx2"; v->rhs = elgen_simd_rhs_avx2;
+    v->rhs_soa = elgen_simd_rhs_soa_avx2; v->axpy = elgen_simd_axpy_avx2; v->final = elgen_simd_rk4_final_avx2;
+    v->trigger_round = elgen_simd_trigger_round_avx2;
+#if ELGEN_SIMD_RK4_LOCAL
+    v->rk4_local = elgen_simd_rk4_local_avx2;
+#endif
     return v->lanes = 4;
   }
   return 0;
@@ -109,7 +129,7 @@ static elgen_int* simd_sources(const time_share_t* s, elgen_int n, elgen_int* co
 
 /* the SIMD form for this run (ws->simd), when the fast path runs and the CPU has an instruction set of the
    build; 1 also when it does not apply, 0 on failure (no memory) */
-static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
+static int simd_setup(ws_t* ws, int want, int vecmath, elgen_exec* ex) {
   const elgen_int n = ws->n;
   struct simd_ws probe = {0};
   if (!ws->fast || want == 0) {
@@ -125,6 +145,7 @@ static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
   struct simd_ws* v = (struct simd_ws*)calloc(1, sizeof *v);
   if (!v) return 0;
   *v = probe;
+  v->vecmath = vecmath != 0;
   /* groups: runs of one structure in follower order, cut every W followers */
   v->groups = (elgen_simd_group*)calloc((size_t)n, sizeof(elgen_simd_group));
   elgen_int nblock = 0;
@@ -143,7 +164,7 @@ static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
     nblock += (st->npc_rhs + st->npc_trigger + gains_of(s)) * W;
     i += nl;
   }
-  if (ws->pb->method == ELGEN_RK4) {          /* the stages' SoA arrays */
+  if (ws->pb->method == ELGEN_RK4 && !ELGEN_SIMD_RK4_LOCAL) {          /* the stages' SoA arrays */
     const size_t len = (size_t)v->len_soa + 1, ng = (size_t)v->ngroups * (size_t)W;
     v->xa = (double*)calloc(len, sizeof(double));
     v->xs = (double*)calloc(len, sizeof(double));
@@ -193,7 +214,8 @@ static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
     if (ws->tt_trigger.src) v->tt_at_trigger[i] = TTO(ws->tt_trigger.src[i], trigger);
   }
   ws->simd = v;
-  if (ex) snprintf(ex->note, sizeof ex->note, "%s, %d lanes, %lld groups", v->isa, W, (long long)v->ngroups);
+  if (ex) snprintf(ex->note, sizeof ex->note, "%s, %d lanes, %lld groups%s", v->isa, W, (long long)v->ngroups,
+                   v->vecmath ? ", vector sin and cos" : "");
   return 1;
 }
 
@@ -210,7 +232,7 @@ static void simd_network_rhs_range(ws_t* ws, const double* X, double t, double* 
   for (elgen_int k = 0; k < v->nsrc_rhs; ++k) time_part_rhs(ws, v->src_rhs[k], t);
 #endif
   (void)t; (void)lo; (void)hi;
-  elgen_simd_args a = {X, XOFFS(ws), Xdot, sq, sv, ws->tau, ws->mem, ws->tt_rhs.v, v->tt_at_rhs, NULL};
+  elgen_simd_args a = {X, XOFFS(ws), Xdot, sq, sv, ws->tau, ws->mem, ws->tt_rhs.v, v->tt_at_rhs, NULL, v->vecmath};
   v->rhs(&a, v->groups + g0, g1 - g0);
 }
 
@@ -218,24 +240,18 @@ static void simd_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) 
   simd_network_rhs_range(ws, X, t, Xdot, 0, ws->simd->ngroups);
 }
 
-/* the trigger values at t of groups [g0, g1) (state X, the sums in ws->sq, ws->sv) into ws->simd->f */
-static void simd_triggers_range(ws_t* ws, const double* X, double t, elgen_int g0, elgen_int g1) {
+/* the trigger round of groups [g0, g1) at t: the sums of their followers (into ws->sq, ws->sv) and their trigger
+   values (into ws->simd->f), a group at a time */
+static void simd_trigger_round_range(ws_t* ws, const double* X, double t, elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
+  const elgen_problem* pb = ws->pb;
 #if ELGEN_FAST_NTT_TRIGGER > 0
   for (elgen_int k = 0; k < v->nsrc_trigger; ++k) time_part_trigger(ws, v->src_trigger[k], t);
 #endif
   (void)t;
-  elgen_simd_args a = {X, XOFFS(ws), NULL, ws->sq, ws->sv, ws->tau, ws->mem, ws->tt_trigger.v, v->tt_at_trigger,
-                       v->f};
-  v->trigger(&a, v->groups + g0, g1 - g0);
-}
-
-/* every follower's trigger value at t, or NULL without the SIMD form */
-static const double* simd_triggers(ws_t* ws, const double* X, double t) {
-  struct simd_ws* v = ws->simd;
-  if (!v) return NULL;
-  simd_triggers_range(ws, X, t, 0, v->ngroups);
-  return v->f;
+  elgen_simd_trig a = {X, XOFFS(ws), pb->indptr, pb->indices, pb->weights, pb->q0, ws->sq, ws->sv, ws->mem,
+                       ws->tt_trigger.v, v->tt_at_trigger, v->f, v->vecmath};
+  v->trigger_round(&a, v->groups + g0, g1 - g0);
 }
 
 /* rows (AoS, follower i's at base + off(i), `width` entries) <-> a group's SoA block (entry e of lane l at
@@ -297,65 +313,70 @@ static void simd_stage(ws_t* ws, const double* xin, double t, double* kout, elge
                 v->tt_at_rhs);
 #endif
   (void)t;
-  elgen_simd_soa a = {xin, kout, v->ssq, v->ssv, v->tau, v->mem, v->stt};
+  elgen_simd_soa a = {xin, kout, v->ssq, v->ssv, v->tau, v->mem, v->stt, v->vecmath};
   v->rhs_soa(&a, v->groups + g0, g1 - g0);
 }
 
 /* rk4's four stages of a step from X (time t, step hk) into Xs (AoS), in SoA form, for groups [g0, g1): the
    arithmetic of rk4_step. With threads, each runs its groups; a closed loop that reads the neighbours' stage
    states makes them meet between stages. */
-static void simd_rk4_stages_range(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs,
-                                  elgen_int g0, elgen_int g1) {
+static int simd_rk4_stages_range(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs,
+                                 elgen_int g0, elgen_int g1) {
   struct simd_ws* v = ws->simd;
   const int W = v->lanes;
   const elgen_int c0 = v->groups[g0].xb, c1 = g1 < v->ngroups ? v->groups[g1].xb : v->len_soa;
+  const double bound = ws->pb->divergence_bound, lim = bound < DBL_MAX ? bound : DBL_MAX;
+  if (ELGEN_SIMD_RK4_LOCAL) {                    /* a group at a time: nothing from the others */
+    elgen_simd_rk4 a = {X, XOFFS(ws), Xs, ws->tau, ws->mem, 0.5 * hk, hk, hk / 6.0, lim, v->vecmath};
+    (void)t; (void)t_next;
+    return v->rk4_local(&a, v->groups + g0, g1 - g0);
+  }
   double *xa = v->xa, *xs = v->xs, *k1 = v->k[0], *k2 = v->k[1], *k3 = v->k[2], *k4 = v->k[3];
-  elgen_int c;
   for (elgen_int j = g0; j < g1; ++j) {
     const elgen_simd_group* g = &v->groups[j];
     simd_to_soa(xa + g->xb, X, g, W, states_of(g->s), NX, XOFFS(ws));
     simd_to_soa(v->tau + g->pb, ws->tau, g, W, P, P, NULL);
-    if (NM) simd_to_soa(v->mem + g->mb, ws->mem, g, W, NM, NM, NULL);
+    if (NM && ELGEN_SIMD_RHS_MEM) simd_to_soa(v->mem + g->mb, ws->mem, g, W, NM, NM, NULL);
   }
   /* (a closed loop reading the sums: every stage state whole before it is read, read before it is written) */
   if (ELGEN_RHS_SUMS) par_sync(ws);
+  /* (the combinations in the unit's vector instructions: each entry rk4_step's expression, 0.5 * hk * k as
+     (0.5 * hk) * k, hk / 6.0 * (...) as (hk / 6.0) * (...)) */
+  const double half = 0.5 * hk, sixth = hk / 6.0;
   simd_stage(ws, xa, t, k1, g0, g1);
-  for (c = c0; c < c1; ++c) xs[c] = xa[c] + 0.5 * hk * k1[c];
+  v->axpy(xs, xa, k1, half, c0, c1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
   simd_stage(ws, xs, t + 0.5 * hk, k2, g0, g1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
-  for (c = c0; c < c1; ++c) xs[c] = xa[c] + 0.5 * hk * k2[c];
+  v->axpy(xs, xa, k2, half, c0, c1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
   simd_stage(ws, xs, t + 0.5 * hk, k3, g0, g1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
-  for (c = c0; c < c1; ++c) xs[c] = xa[c] + hk * k3[c];
+  v->axpy(xs, xa, k3, hk, c0, c1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
   simd_stage(ws, xs, t_next, k4, g0, g1);
   if (ELGEN_RHS_SUMS) par_sync(ws);
-  for (c = c0; c < c1; ++c) xs[c] = xa[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  const int bad = v->final(xs, xa, k1, k2, k3, k4, sixth, lim, c0, c1);
   for (elgen_int j = g0; j < g1; ++j)
     simd_from_soa(Xs, xs + v->groups[j].xb, &v->groups[j], W, states_of(v->groups[j].s), NX, XOFFS(ws));
+  return bad;
 }
 
 static void simd_rk4_stages(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs) {
-  simd_rk4_stages_range(ws, X, t, hk, t_next, Xs, 0, ws->simd->ngroups);
+  ws->simd->bad = simd_rk4_stages_range(ws, X, t, hk, t_next, Xs, 0, ws->simd->ngroups);
 }
 
 #else   /* no SIMD form in this build */
-struct simd_ws { int lanes; const char* isa; };
+struct simd_ws { int lanes; int vecmath; int bad; const char* isa; };
 static void simd_free(struct simd_ws* v) { (void)v; }
-static int simd_setup(ws_t* ws, int want, elgen_exec* ex) {
-  (void)ws; (void)want;
+static int simd_setup(ws_t* ws, int want, int vecmath, elgen_exec* ex) {
+  (void)ws; (void)want; (void)vecmath;
   if (ex) snprintf(ex->note, sizeof ex->note, "%s", FAST_PATH ? "this build has no SIMD form" :
                    "this build has no fast path");
   return 1;
 }
 static void simd_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   (void)ws; (void)X; (void)t; (void)Xdot;
-}
-static const double* simd_triggers(ws_t* ws, const double* X, double t) {
-  (void)ws; (void)X; (void)t;
-  return NULL;
 }
 static void simd_rk4_stages(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs) {
   (void)ws; (void)X; (void)t; (void)hk; (void)t_next; (void)Xs;

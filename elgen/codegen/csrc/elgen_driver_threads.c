@@ -276,8 +276,9 @@ static void par_rk4_job(ws_t* ws, int tid, void* argp) {
   double* Kk[4] = {ws->K[0], ws->K[1], ws->K[2], ws->K[3]};
 #if SIMD_FORM
   if (ws->simd) {
-    simd_rk4_stages_range(ws, X, t, hk, t_next, Xs, P_->glo[tid], P_->ghi[tid]);
-  } else
+    P_->bad[tid] = simd_rk4_stages_range(ws, X, t, hk, t_next, Xs, P_->glo[tid], P_->ghi[tid]);
+    return;
+  }
 #endif
   {
     const elgen_int c0 = par_x0(ws, lo), c1 = par_x0(ws, hi);
@@ -321,9 +322,10 @@ static void par_rk4_stages(ws_t* ws, const double* X, double t, double hk, doubl
   par_run(ws, par_rk4_job, &a);
 }
 
-/* 1 when every thread found its part of the new state good (else state_ok on the whole state decides) */
+/* 1 when the threads or the SIMD form found every entry of the new state good (else state_ok on the whole
+   state decides, and says where) */
 static int par_state_good(const ws_t* ws) {
-  if (!ws->par) return 0;
+  if (!ws->par) return ws->simd && !ws->simd->bad;
   for (int t = 0; t < ws->par->nt; ++t)
     if (ws->par->bad[t]) return 0;
   return 1;
@@ -347,13 +349,13 @@ static void par_trigger_job(ws_t* ws, int tid, void* argp) {
   const par_args* a = (const par_args*)argp;
   struct par_ws* P_ = ws->par;
   const elgen_int lo = P_->lo[tid], hi = P_->hi[tid];
-  for (elgen_int i = lo; i < hi; ++i) neighbour_sums(ws, a->X, i, ws->sq + i * P, ws->sv + i * P);
 #if SIMD_FORM
   if (ws->simd) {
-    simd_triggers_range(ws, a->X, a->t, P_->glo[tid], P_->ghi[tid]);
+    simd_trigger_round_range(ws, a->X, a->t, P_->glo[tid], P_->ghi[tid]);
     return;
   }
 #endif
+  for (elgen_int i = lo; i < hi; ++i) neighbour_sums(ws, a->X, i, ws->sq + i * P, ws->sv + i * P);
   for (elgen_int i = lo; i < hi; ++i)
     a->Xdot[i] = call_trigger(ws, a->X + XO(i), ws->sq + i * P, ws->sv + i * P, i, a->t);   /* (Xdot: the values) */
 }
@@ -386,6 +388,12 @@ static void par_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
 /* the trigger round's sums and values: the scalar path forms the sums here and returns NULL (the caller
    evaluates each f), the SIMD form and threads return every follower's f */
 static const double* trigger_round(ws_t* ws, const double* X, double t) {
+#if SIMD_FORM
+  if (ws->simd && !ws->par) {
+    simd_trigger_round_range(ws, X, t, 0, ws->simd->ngroups);
+    return ws->simd->f;
+  }
+#endif
   if (ws->par) {
 #if SIMD_FORM
     double* f = ws->simd ? ws->simd->f : ws->par->f;
@@ -397,7 +405,7 @@ static const double* trigger_round(ws_t* ws, const double* X, double t) {
     return f;
   }
   all_sums(ws, X);
-  return simd_triggers(ws, X, t);
+  return NULL;
 }
 
 #if SIMD_FORM
@@ -423,13 +431,20 @@ static void par_sync(ws_t* ws) { (void)ws; }
 static void par_rk4_stages(ws_t* ws, const double* X, double t, double hk, double t_next, double* Xs) {
   (void)ws; (void)X; (void)t; (void)hk; (void)t_next; (void)Xs;
 }
-static int par_state_good(const ws_t* ws) { (void)ws; return 0; }
+static int par_state_good(const ws_t* ws) { return ws->simd && !ws->simd->bad; }
 static void copy_state(ws_t* ws, double* X, const double* Xs) { memcpy(X, Xs, sizeof(double) * ws->len); }
 static void par_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   (void)ws; (void)X; (void)t; (void)Xdot;
 }
 static const double* trigger_round(ws_t* ws, const double* X, double t) {
+  (void)t;
+#if SIMD_FORM
+  if (ws->simd) {
+    simd_trigger_round_range(ws, X, t, 0, ws->simd->ngroups);
+    return ws->simd->f;
+  }
+#endif
   all_sums(ws, X);
-  return simd_triggers(ws, X, t);
+  return NULL;
 }
 #endif
