@@ -162,6 +162,9 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
         "roofline_within_0.7x": results["roofline"]["ratio"] <= 0.7 and results["roofline"]["same_events"],
         "fleets_simd_within_0.4x_of_scalar": all(r["simd_over_scalar"] <= 0.4 and r["same_runs"]
                                                  for r in results["simd_threads"]["fleets"]),
+        "fleets_vector_math_within_0.4x_of_scalar": all(r["vector_over_scalar"] <= 0.4
+                                                        for r in results["simd_threads"]["fleets"]),
+        "roofline_vector_math_within_0.7x": results["roofline"]["vector_ratio"] <= 0.7,
         "two_threads_1.7x_at_largest_fleet": results["simd_threads"]["fleets"][-1]["two_threads_speedup"] >= 1.7,
         "dopri5_10x_fewer_rhs_no_larger_error": all(d["rhs_ratio"] >= 10 and d["dopri5"]["event_error_s"]
                                                     <= d["rk4"]["event_error_s"] for d in results["dopri5"]),
@@ -330,7 +333,8 @@ def print_table(r: dict) -> None:
     rf = r["roofline"]
     print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s ({rf['form']}), by the hand-written C program "
           f"(sim2_hand.c, same compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} "
-          f"(target <= 0.7); the scalar fast path {rf['scalar_s']:.3f} s ({rf['scalar_ratio']:.2f}); events "
+          f"(target <= 0.7); the scalar fast path {rf['scalar_s']:.3f} s ({rf['scalar_ratio']:.2f}); with vector math "
+          f"{rf['vector_s']:.3f} s ({rf['vector_ratio']:.2f}, not bit-identical: {rf['vector_events']} events); events "
           f"{rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ by "
           f"{rf['max_final_state_difference']:.1e}")
     print()

@@ -57,7 +57,7 @@ def measure(repeat: int = 5) -> dict:
     build = elgen.codegen(spec)
     with tempfile.TemporaryDirectory(prefix="elgen-roofline-") as tmp:
         f, _dll = load_hand(Path(tmp))
-        hand_walls, elgen_walls, scalar_walls = [], [], []
+        hand_walls, elgen_walls, scalar_walls, vector_walls = [], [], [], []
         res = hand = None
         for _ in range(repeat):
             hand = run_hand(f)
@@ -66,6 +66,8 @@ def measure(repeat: int = 5) -> dict:
             elgen_walls.append(res.summary["wall_time_s"])
             scalar = elgen.simulate(spec, build=build, simd="off")
             scalar_walls.append(scalar.summary["wall_time_s"])
+            vector = elgen.simulate(spec, build=build, math="vector")
+            vector_walls.append(vector.summary["wall_time_s"])
     ev_elgen = [(int(a), int(s)) for a, s in zip(res.events_agent, res.events_step)]
     ev_hand = hand["events"]
     first_diff = next((k for k, (a, b) in enumerate(zip(ev_elgen, ev_hand)) if a != b), None)
@@ -78,6 +80,8 @@ def measure(repeat: int = 5) -> dict:
     return {"elgen_s": e, "hand_s": hnd, "ratio": e / hnd, "elgen_runs_s": elgen_walls, "hand_runs_s": hand_walls,
             "scalar_s": sc, "scalar_ratio": sc / hnd, "scalar_runs_s": scalar_walls, "form": form,
             "scalar_same": bool(np.array_equal(scalar.x_final, res.x_final)),
+            "vector_s": min(vector_walls), "vector_ratio": min(vector_walls) / hnd,
+            "vector_events": len(vector.events_time) - 5, "vector_math": vector.summary["execution"]["math"],
             "events_elgen": len(ev_elgen) - 5, "events_hand": len(ev_hand) - 5, "same_events": first_diff is None,
             "first_differing_event": first_diff, "max_final_state_difference": x_diff,
             "fast_path": bool(res.summary.get("fast_path"))}

@@ -10,7 +10,8 @@ import os
 
 import numpy as np
 
-CONFIGS = (("scalar", "off", 1), ("simd", "auto", 1), ("simd_2_threads", "auto", 2))
+CONFIGS = (("scalar", "off", 1, "libm"), ("simd", "auto", 1, "libm"), ("simd_2_threads", "auto", 2, "libm"),
+           ("vector", "auto", 1, "vector"), ("vector_2_threads", "auto", 2, "vector"))
 
 
 def _forced(fn):
@@ -34,18 +35,23 @@ def fleet_row(n: int, steps: int, repeat: int = 3) -> dict:
     T = steps * spec.simulation.step
     best, last = {}, {}
     for _ in range(repeat):
-        for name, simd, threads in CONFIGS:
-            r = elgen.simulate(spec, build=b, t_end=T, simd=simd, threads=threads)
+        for name, simd, threads, math in CONFIGS:
+            r = elgen.simulate(spec, build=b, t_end=T, simd=simd, threads=threads, math=math)
             best[name] = min(best.get(name, np.inf), r.summary["wall_time_s"])
             last[name] = r
+    same_as = lambda a, r: (np.array_equal(a.x_final, r.x_final) and np.array_equal(a.events_time, r.events_time)  # noqa: E731
+                            and np.array_equal(a.events_agent, r.events_agent))
     ref = last["scalar"]
-    same = all(np.array_equal(ref.x_final, r.x_final) and np.array_equal(ref.events_time, r.events_time)
-               and np.array_equal(ref.events_agent, r.events_agent) for r in last.values())
+    same = all(same_as(ref, last[k]) for k in ("simd", "simd_2_threads"))
+    vec_same = same_as(last["vector"], last["vector_2_threads"])
     ns = {k: v / (steps * n) * 1e9 for k, v in best.items()}
     ex = last["simd_2_threads"].summary["execution"]
     return {"n": n, "steps": steps, **{f"{k}_ns": v for k, v in ns.items()},
             "simd_over_scalar": ns["simd"] / ns["scalar"], "two_threads_speedup": ns["simd"] / ns["simd_2_threads"],
-            "threads_used": ex["threads"], "simd_isa": ex["simd_isa"], "same_runs": same}
+            "vector_over_scalar": ns["vector"] / ns["scalar"],
+            "vector_two_threads_speedup": ns["vector"] / ns["vector_2_threads"],
+            "threads_used": ex["threads"], "simd_isa": ex["simd_isa"], "same_runs": same,
+            "vector_runs_same_on_threads": vec_same}
 
 
 def crossover(sizes=(100, 200, 400, 800, 1600, 3200), agent_steps: float = 1.5e6, repeat: int = 3) -> dict:
@@ -79,12 +85,15 @@ def measure(quick: bool = False, repeat: int = 3) -> dict:
 
 
 def table(r: dict) -> list[str]:
-    lines = ["two-link fleets, rk4, ns per agent-step: scalar fast path (one follower at a time), the SIMD form on one "
-             "and on two threads (runs bit-identical):",
-             f"  {'n':>6}  {'scalar':>8}  {'SIMD':>8}  {'SIMD/scalar':>11}  {'2 threads':>9}  {'speed-up':>8}  same"]
+    lines = ["two-link fleets, rk4, ns per agent-step: the scalar fast path (one follower at a time, the path before "
+             "the SIMD form), the SIMD form (libm: bit-identical; vector math: not) on one and two threads:",
+             f"  {'n':>6}  {'scalar':>7}  {'SIMD':>7}  {'/scalar':>7}  {'2 thr':>7}  {'x':>5}  {'vector':>7}  {'/scalar':>7}  "
+             f"{'2 thr':>7}  {'x':>5}  bit-identical"]
     for row in r["fleets"]:
-        lines.append(f"  {row['n']:>6}  {row['scalar_ns']:8.1f}  {row['simd_ns']:8.1f}  {row['simd_over_scalar']:11.2f}  "
-                     f"{row['simd_2_threads_ns']:9.1f}  {row['two_threads_speedup']:7.2f}x  {row['same_runs']}"
+        lines.append(f"  {row['n']:>6}  {row['scalar_ns']:7.1f}  {row['simd_ns']:7.1f}  {row['simd_over_scalar']:7.2f}  "
+                     f"{row['simd_2_threads_ns']:7.1f}  {row['two_threads_speedup']:5.2f}  {row['vector_ns']:7.1f}  "
+                     f"{row['vector_over_scalar']:7.2f}  {row['vector_2_threads_ns']:7.1f}  "
+                     f"{row['vector_two_threads_speedup']:5.2f}  {row['same_runs']}"
                      + ("" if row["threads_used"] == 2 else f"  ({row['threads_used']} thread used)"))
     c = r["crossover"]
     lines.append("  two threads forced, by size: " + ", ".join(f"n = {x['n']}: {x['speedup']:.2f}x" for x in c["rows"])

@@ -31,7 +31,8 @@ static inline elgen_vd elgen_vsplat(double c) {
 /* elgen's vector sine and cosine (the SIMD form with vector math, elgen_exec.math = 1; not bit-identical to libm,
    error below one ulp: tests/test_simd.py). x = k pi/2 + r, k the nearest integer to x 2/pi, r by Cody-Waite in
    three parts of pi/2 (33 + 33 + 53 bits, k C1 and k C2 exact for |k| < 2^20) kept as a double-double r + rl;
-   Taylor polynomials of sin r and cos r to r^17 and r^16 on |r| <= pi/4 (truncation below 1e-18 relative);
+   Taylor polynomials of sin r and cos r to r^17 and r^16 on |r| <= pi/4 (truncation below 1e-18 relative),
+   evaluated by Estrin's scheme;
    the quadrant k mod 4 from the rounding constant's low bits. Lanes with |x| > 2^19, not finite, or within 2^-27
    of a multiple of pi/2 other than 0 (where the reduction loses relative accuracy) take libm's sincos. Only + - x
    and no contraction: the same results with 4 or 8 lanes. */
@@ -48,14 +49,15 @@ static inline void elgen_vsincos(elgen_vd x, elgen_vd* so, elgen_vd* co, int nl)
   const elgen_vd t2 = t1 - p2;
   const elgen_vd r = t2 - p3;
   const elgen_vd rl = ((t1 - t2) - p2) + ((t2 - r) - p3);
-  const elgen_vd z = r * r;
-  const elgen_vd ps = -0.16666666666666666 + z * (0.008333333333333333 + z * (-0.0001984126984126984 +
-                      z * (2.7557319223985893e-06 + z * (-2.505210838544172e-08 + z * (1.6059043836821613e-10 +
-                      z * (-7.647163731819816e-13 + z * 2.8114572543455206e-15))))));
+  const elgen_vd z = r * r, z2 = z * z, z4 = z2 * z2;       /* Estrin's scheme: short dependency chains */
+  const elgen_vd ps = (-0.16666666666666666 + z * 0.008333333333333333) +
+                      z2 * (-0.0001984126984126984 + z * 2.7557319223985893e-06) +
+                      z4 * ((-2.505210838544172e-08 + z * 1.6059043836821613e-10) +
+                            z2 * (-7.647163731819816e-13 + z * 2.8114572543455206e-15));
   const elgen_vd sr = r + (rl + (r * z) * ps);
-  const elgen_vd pc = 0.041666666666666664 + z * (-0.001388888888888889 + z * (2.48015873015873e-05 +
-                      z * (-2.755731922398589e-07 + z * (2.08767569878681e-09 + z * (-1.1470745597729725e-11 +
-                      z * 4.779477332387385e-14)))));
+  const elgen_vd pc = (0.041666666666666664 + z * -0.001388888888888889) +
+                      z2 * (2.48015873015873e-05 + z * -2.755731922398589e-07) +
+                      z4 * ((2.08767569878681e-09 + z * -1.1470745597729725e-11) + z2 * 4.779477332387385e-14);
   const elgen_vd hz = 0.5 * z, w = 1.0 - hz;
   const elgen_vd cr = w + (((1.0 - w) - hz) + ((z * z) * pc - r * rl));
   const elgen_vi zero = q - q;
