@@ -210,3 +210,12 @@ def test_headers_of_another_mujoco_version_are_refused(tmp_path, monkeypatch):
     monkeypatch.setenv("ELGEN_MUJOCO_DIR", str(tmp_path))
     with pytest.raises(LoopUnavailable, match="version 1"):
         find_mujoco()
+
+
+def test_c_loop_saturation_and_peaks_equal_the_python_loop(tmp_path):
+    spec = elgen.load_spec(two_link_urdf_spec(tmp_path), {"simulation.saturate": True, "agent.tau_max": [0.5, 0.3]})
+    c = elgen.cosim(spec, t_end=0.5, loop="c")
+    py = elgen.cosim(spec, t_end=0.5, loop="python")
+    assert c.summary["saturation"]["time_saturated_total"] > 0
+    assert c.summary["saturation"] == py.summary["saturation"] and c.summary["peak_input"] == py.summary["peak_input"]
+    assert _same(c, py) and np.all(np.abs(c.tau) <= np.array([0.5, 0.3]) + 1e-15)

@@ -116,3 +116,17 @@ def test_python_api_refuses_a_bad_count():
         elgen.simulate(elgen.load_spec(PAPER / "sim2_directed.toml"), t_end=0.01, simd="sse")
     assert np.isfinite(elgen.simulate(elgen.load_spec(PAPER / "sim2_directed.toml"), t_end=0.01,
                                       threads="3").x_final).all()
+
+
+def test_saturation_with_the_simd_form_and_threads(every_size):
+    """[simulation] saturate: the clamp after each hold, the peaks and the time saturated are the same whatever
+    executes the run."""
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml", {"simulation.saturate": True, "agent.tau_max": [5.0, 3.0]})
+    b = elgen.codegen(spec)
+    ref = elgen.simulate(spec, build=b, t_end=0.6, simd="off")
+    assert ref.summary["saturation"]["events_saturated"] >= 1
+    for simd, threads in (("auto", 1), ("off", 3), ("auto", 2)):
+        r = elgen.simulate(spec, build=b, t_end=0.6, simd=simd, threads=threads)
+        assert same_run(ref, r) and r.summary["saturation"] == ref.summary["saturation"]
+        assert r.summary["peak_input"] == ref.summary["peak_input"]
+        assert np.array_equal(r.events_saturated, ref.events_saturated)

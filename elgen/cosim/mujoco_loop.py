@@ -48,6 +48,8 @@ class LoopStruct(ctypes.Structure):
                 ("t_out", ctypes.POINTER(_d)), ("x_out", ctypes.POINTER(_d)), ("tau_out", ctypes.POINTER(_d)),
                 ("mem_out", ctypes.POINTER(_d)), ("ev_agent", ctypes.POINTER(_ll)), ("ev_step", ctypes.POINTER(_ll)),
                 ("ev_time", ctypes.POINTER(_d)), ("tau_held", ctypes.POINTER(_d)), ("events", ctypes.POINTER(ctypes.c_int)),
+                ("peak", ctypes.POINTER(_d)), ("tau_max", ctypes.POINTER(_d)), ("sat_on", ctypes.POINTER(ctypes.c_ubyte)),
+                ("sat_since", ctypes.POINTER(_d)), ("sat_time", ctypes.POINTER(_d)),
                 ("n_out", _ll), ("n_events", _ll), ("steps", _ll), ("t_final", _d), ("status", ctypes.c_int),
                 ("ctrl_status", ctypes.c_int), ("status_agent", _ll), ("status_time", _d), ("progress_t", _d),
                 ("stop", ctypes.c_int), ("message", ctypes.c_char * 256)]
@@ -175,7 +177,7 @@ def _p(a: np.ndarray, kind=_d):
 
 
 def run_c(lib: ctypes.CDLL, plant, fleet, *, nsteps: int, stride: int, every: int, h: float, t_end: float,
-          bound: float, zeno_events: int, max_events: int, nx: int, progress=None) -> LoopRun:
+          bound: float, zeno_events: int, max_events: int, nx: int, held, progress=None) -> LoopRun:
     """The loop of elgen/cosim/run.py in C, from MuJoCo's current state (set by the caller) and the fleet's
     controllers as initialised; ``progress(t)`` is called about every 5 s while it runs. A controller error
     is raised as ControllerError as the Python loop raises it."""
@@ -199,7 +201,9 @@ def run_c(lib: ctypes.CDLL, plant, fleet, *, nsteps: int, stride: int, every: in
                    bound=bound, zeno_events=zeno_events, max_events=max_events, cap=cap, t_out=_p(t_buf),
                    x_out=_p(x_buf), tau_out=_p(tau_buf), mem_out=_p(mem_buf), ev_agent=_p(ev_agent, _ll),
                    ev_step=_p(ev_step, _ll), ev_time=_p(ev_time), tau_held=_p(fleet.tau),
-                   events=ctypes.cast(fleet._events, ctypes.POINTER(ctypes.c_int)))
+                   events=ctypes.cast(fleet._events, ctypes.POINTER(ctypes.c_int)), peak=_p(held.peak),
+                   tau_max=_p(held.tau_max) if held.tau_max is not None else None,
+                   sat_on=_p(held.sat_on, ctypes.c_ubyte), sat_since=_p(held.sat_since), sat_time=_p(held.sat_time))
     done = threading.Event()
 
     def work():

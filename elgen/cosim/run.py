@@ -108,6 +108,11 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     nx_max = ri.x0.shape[1]
     n, p = spec.n, law.p
     fleet = Fleet(b, ri, spec.network.csr(), mode="sampled")
+    saturate = bool(spec.simulation.saturate)
+    tau_max = np.ascontiguousarray(np.broadcast_to(np.asarray(spec.tau_max, float), (n, p))) if saturate else None
+    if saturate:
+        fleet.set_saturation(tau_max)
+    held = HeldInputs(n, p, tau_max)
     m_change = _m_change(spec, pl, ri.x0[:, :p], ri)
     d = pl.data
     d.qpos[:] = ri.x0[:, :p].reshape(-1)
@@ -117,7 +122,7 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     nsteps = int(math.ceil(T / h - 1e-9))
     stride = max(1, int(round(s.out_dt / h)))
     args = dict(nsteps=nsteps, stride=stride, every=every, h=h, t_end=T, bound=s.divergence_bound,
-                zeno_events=s.zeno_events, max_events=s.max_events, nx=nx_max)
+                zeno_events=s.zeno_events, max_events=s.max_events, nx=nx_max, held=held)
     report = (lambda t: _say(f"cosim t = {t:.4g} / {T:g} s")) if progress else None
     if lib is not None:
         from .mujoco_loop import run_c
@@ -158,7 +163,16 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
         "rejected_steps": 0, "output_step": stride * h, "consensus_tol": tol, "rtol": None, "atol": None,
         "build": {"hash": b.hash, "folder": str(b.folder), "cached": b.cached},
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "peak_input": {"max": float(held.peak.max()), "per_joint": held.peak.max(axis=0).tolist(),
+                       "per_follower": held.peak.max(axis=1).tolist()},
     }
+    if saturate:
+        t = r.t_final
+        sat_on, sat_time = held.sat_on.astype(bool), held.sat_time
+        sat_time[sat_on] += t - held.sat_since[sat_on]
+        summary["saturation"] = {"tau_max": np.asarray(tau_max, float).tolist(), "time_saturated": sat_time.tolist(),
+                                 "time_saturated_total": float(sat_time.sum()),
+                                 "fraction_saturated": float(sat_time.sum() / (n * t)) if t > 0 else 0.0}
     mem_final = fleet.memory() if law.nm else np.zeros((n, 0))
     return SimResult(layout=dict(b.layout), t=r.t, x=r.x, tau=r.tau, memory=r.mem, events_agent=r.ev_agent,
                      events_time=r.ev_time, events_step=r.ev_step, q0=ri.q0, par=ri.par, gains=ri.gains,
@@ -167,8 +181,27 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
                      extra_files={"plant.xml": pl.xml})
 
 
+class HeldInputs:
+    """The peaks of the held inputs and, with saturation (tau_max (n, p)), the time each follower's held input was
+    clamped, updated after every controllers' step with events (the C loop updates the same arrays)."""
+
+    def __init__(self, n: int, p: int, tau_max):
+        self.tau_max = tau_max
+        self.peak = np.zeros((n, p))
+        self.sat_on, self.sat_since, self.sat_time = np.zeros(n, np.uint8), np.zeros(n), np.zeros(n)
+
+    def update(self, t: float, tau: np.ndarray, ev_mask) -> None:
+        np.maximum(self.peak, np.abs(tau), out=self.peak)
+        if self.tau_max is not None:
+            for i in np.nonzero(ev_mask)[0]:
+                if self.sat_on[i]:
+                    self.sat_time[i] += t - self.sat_since[i]
+                self.sat_on[i] = bool(np.any(np.abs(tau[i]) >= self.tau_max[i]))
+                self.sat_since[i] = t
+
+
 def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, zeno_events, max_events, nx,
-                 progress=None):
+                 held, progress=None):
     """MuJoCo's mj_step and the controllers' step from Python (the arithmetic of elgen_mjloop.c)."""
     from .mujoco_loop import LoopRun
     n, p, nm, nc = fleet.n, fleet.p, fleet.nm, nx - 2 * fleet.p
@@ -197,6 +230,7 @@ def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, z
     wall0 = time.perf_counter()
     last_print = wall0
     tau, ev = step_all(0.0)
+    held.update(0.0, tau, ev)
     for i in np.nonzero(ev)[0].tolist():
         ev_agent.append(i); ev_time.append(0.0); ev_step.append(0)
     record(0.0)
@@ -227,6 +261,7 @@ def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, z
             status, message, status_agent, status_time = "diverged", str(exc), exc.agent, t
             break
         if ev.any():
+            held.update(t, tau, ev)
             for i in np.nonzero(ev)[0].tolist():
                 if len(ev_agent) >= max_events:
                     status, status_agent, status_time = "event_limit", i + 1, t

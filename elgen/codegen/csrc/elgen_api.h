@@ -27,6 +27,8 @@
 #ifndef ELGEN_API_H
 #define ELGEN_API_H
 
+#include <stddef.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -44,7 +46,7 @@ typedef struct {
   elgen_work_fn rhs_work, hold_work, trigger_work, ctrl_rate_work;
 } elgen_structure;
 
-#define ELGEN_ABI_VERSION 7
+#define ELGEN_ABI_VERSION 8
 
 /* methods */
 #define ELGEN_RK4 0
@@ -110,6 +112,11 @@ typedef struct {
   unsigned long long seed;
   double retry;              /* dopri5 with loss: a lost update is re-sent (its trigger checked again) no
                                 earlier than retry after the loss (rk4: at the next step) */
+  /* torque saturation: saturate = 1 clamps every held input to |tau_ik| <= tau_max[i*p + k] when it is
+     sampled at an event (the controller's output; the paper's theorems assume no saturation); 0 (with
+     tau_max NULL): none, the arithmetic of earlier ABI versions */
+  const double* tau_max;     /* (n, p) */
+  elgen_int saturate;
 } elgen_problem;
 
 typedef struct {
@@ -140,6 +147,13 @@ typedef struct {
   volatile double progress_t;   /* current time, readable while running */
   volatile elgen_int stop;      /* set to 1 by the caller to stop        */
   char message[256];
+  /* optional (NULL: not kept): max |tau_ik| over every held input, as applied (peak_tau) and as the
+     controller asked before saturation (peak_demand), (n, p); the time each follower's held input was
+     saturated, (n); and per logged event whether its hold was clamped (max_events entries) */
+  double* peak_tau;
+  double* peak_demand;
+  double* saturated_time;
+  char* ev_saturated;
 } elgen_result;
 
 /* How a run is executed; the results do not depend on it (bit for bit). Fields marked "out" are written by
@@ -185,6 +199,27 @@ const elgen_int* elgen_stepper_events(const elgen_stepper* s);  /* (n) events pe
 int elgen_stepper_status(const elgen_stepper* s);
 const char* elgen_stepper_message(const elgen_stepper* s);
 void elgen_stepper_free(elgen_stepper* s);
+
+/* elgen_stepper for FMI masters beyond advance (the network FMU: its FMU state and its Model Exchange
+ * form). Added at the end; nothing above changes.
+ *
+ * FMU state: the stepper's dynamic state (state vector, held inputs and memories, event counts and guards'
+ * memory, the link's updates in flight, step index, time, status) as bytes. A state restores into a stepper
+ * made from the same problem (sizes checked; anything else: ELGEN_BAD_INPUT, the stepper unchanged). A run
+ * continued from a restored state is bit for bit the run continued from the saved one. */
+size_t elgen_stepper_state_size(const elgen_stepper* s);
+int elgen_stepper_save(const elgen_stepper* s, void* buf, size_t size);          /* ELGEN_OK or ELGEN_BAD_INPUT */
+int elgen_stepper_restore(elgen_stepper* s, const void* buf, size_t size);       /* ELGEN_OK, _BAD_INPUT, _NO_MEMORY */
+
+/* Model Exchange: the closed loop's pieces at a state and time the caller integrates (advance is then not
+ * used). t is the controllers' clock (t = 0: the events of every follower made by elgen_stepper_new). No link
+ * (delay or loss): updates would wait for an advance. */
+void elgen_stepper_set(elgen_stepper* s, double t, const double* X);   /* X (n, nx) copied; NULL: keep the state */
+void elgen_stepper_rates(elgen_stepper* s, double* Xdot);             /* F(X, t) with the held inputs, (n, nx) */
+void elgen_stepper_triggers(elgen_stepper* s, double* f);             /* f_i(X, t) with the held memories, (n) */
+/* An event at (X, t) of every follower i with fire[i] != 0: its input and memory sampled and held, counted,
+   the Zeno guards applied (zeno_min_interval, zeno_window; not rk4's consecutive-steps rule). The status. */
+int elgen_stepper_fire(elgen_stepper* s, const char* fire);
 
 #ifdef __cplusplus
 }

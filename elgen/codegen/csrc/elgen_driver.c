@@ -118,6 +118,8 @@ typedef struct {
   double *lo_theta, *lo_f, *hi_theta, *hi_f; /* (n) dopri5 brackets */
   char *fire;                       /* (n) */
   elgen_int *ev_count;              /* (n) events per agent, t = 0 included */
+  char *sat;                        /* (n) the held input of agent i is saturated (pb->saturate) */
+  double *sat_since;                /* (n) since when */
   double t;                         /* rk4: current time */
   /* the link (elgen_problem delay_*, loss): updates in flight per agent */
   int link;                         /* delay or loss configured */
@@ -202,6 +204,30 @@ static void call_hold(ws_t* ws, const double* x, const double* sq, const double*
   ws->arg[3] = ws->pb->par + PO(i); ws->arg[4] = ws->pb->gains + KO(i);
   ws->resp[0] = ws->tau + i * P; ws->resp[1] = ws->mem + i * NM;
   FN(i, hold)(ws->arg, ws->resp, ws->iw, ws->w, 0);
+}
+
+/* after agent i's hold at t: saturation (clamp to +-tau_max), the time saturated, the peaks of the input */
+static void post_hold(ws_t* ws, elgen_int i, double t) {
+  const elgen_problem* pb = ws->pb;
+  elgen_result* res = ws->res;
+  double* tau = ws->tau + i * P;
+  if (pb->saturate) {
+    const double* lim = pb->tau_max + i * P;
+    int clamped = 0;
+    if (res->peak_demand)
+      for (int k = 0; k < P; ++k) res->peak_demand[i * P + k] = fmax(res->peak_demand[i * P + k], fabs(tau[k]));
+    for (int k = 0; k < P; ++k) {
+      if (tau[k] > lim[k]) { tau[k] = lim[k]; clamped = 1; }
+      else if (tau[k] < -lim[k]) { tau[k] = -lim[k]; clamped = 1; }
+    }
+    if (ws->sat[i] && res->saturated_time) res->saturated_time[i] += t - ws->sat_since[i];
+    ws->sat[i] = (char)clamped;
+    ws->sat_since[i] = t;
+  } else if (res->peak_demand) {
+    for (int k = 0; k < P; ++k) res->peak_demand[i * P + k] = fmax(res->peak_demand[i * P + k], fabs(tau[k]));
+  }
+  if (res->peak_tau)
+    for (int k = 0; k < P; ++k) res->peak_tau[i * P + k] = fmax(res->peak_tau[i * P + k], fabs(tau[k]));
 }
 
 static double trigger_general(ws_t* ws, const double* x, const double* sq, const double* sv, elgen_int i, double t) {
@@ -340,6 +366,7 @@ static void log_event(ws_t* ws, elgen_int i, double t, elgen_int step, double de
     res->ev_agent[res->n_events] = i;
     res->ev_time[res->n_events] = t;
     res->ev_step[res->n_events] = step;
+    if (res->ev_saturated) res->ev_saturated[res->n_events] = ws->sat[i];
     res->n_events++;
   }
   if (t > 0.0) {
@@ -391,6 +418,9 @@ static void finish(ws_t* ws, double t, const double* X) {
   memcpy(res->x_final, X, sizeof(double) * ws->len);
   memcpy(res->tau_final, ws->tau, sizeof(double) * n * P);
   if (NM) memcpy(res->mem_final, ws->mem, sizeof(double) * n * NM);
+  if (res->saturated_time)
+    for (elgen_int i = 0; i < n; ++i)
+      if (ws->sat[i]) { res->saturated_time[i] += t - ws->sat_since[i]; ws->sat_since[i] = t; }
   res->t_final = t;
   res->progress_t = t;
   if (res->n_out == 0 || res->t[res->n_out - 1] != t) record(ws, t, X);
@@ -483,6 +513,7 @@ static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_i
     if (d > 0.0) {                                               /* the memory now, the input at t + d */
       memcpy(ws->tau_tmp, ws->tau + i * P, sizeof(double) * P);
       call_hold(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i);
+      post_hold(ws, i, t);
       if (!push_update(ws, i, t + d, ++ws->seq[i], ws->tau + i * P)) {
         set_status(ws, ELGEN_NO_MEMORY, i, t, "out of memory for the updates in flight");
         return;
@@ -493,6 +524,7 @@ static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_i
     }
   }
   call_hold(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i);
+  post_hold(ws, i, t);
   ws->applied_seq[i] = ++ws->seq[i];
   log_event(ws, i, t, step, t);
 }
@@ -949,6 +981,15 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
     res->status = ELGEN_BAD_INPUT;
     return ELGEN_BAD_INPUT;
   }
+  if (pb->saturate) {
+    int bad = pb->tau_max == NULL;
+    for (elgen_int k = 0; !bad && k < pb->n * P; ++k) bad = !(pb->tau_max[k] > 0.0);
+    if (bad) {
+      snprintf(res->message, sizeof res->message, "saturate = 1 needs tau_max (n x p entries, each > 0)");
+      res->status = ELGEN_BAD_INPUT;
+      return ELGEN_BAD_INPUT;
+    }
+  }
   if (!(pb->trigger_period >= 0.0) || !(pb->delay_min >= 0.0) || !(pb->delay_max >= pb->delay_min) ||
       !(pb->loss >= 0.0 && pb->loss < 1.0) || !isfinite(pb->delay_max) || !isfinite(pb->trigger_period) ||
       (pb->method == ELGEN_DOPRI5 && pb->loss > 0.0 && !(pb->retry > 0.0))) {
@@ -978,7 +1019,7 @@ static void ws_free(ws_t* ws) {
   for (k = 0; k < 5; ++k) free(ws->R[k]);
   free(ws->tau); free(ws->mem); free(ws->sq); free(ws->sv); free(ws->last_event); free(ws->bucket);
   free(ws->bucket_count); free(ws->last_step); free(ws->run_len); free(ws->first_bracket); free(ws->lo_theta);
-  free(ws->lo_f); free(ws->hi_theta); free(ws->hi_f); free(ws->fire); free(ws->ev_count);
+  free(ws->lo_f); free(ws->hi_theta); free(ws->hi_f); free(ws->fire); free(ws->ev_count); free(ws->sat); free(ws->sat_since);
   free(ws->xoff); free(ws->poff); free(ws->koff);
   if (ws->pend_t)
     for (elgen_int i = 0; i < ws->n; ++i) { free(ws->pend_t[i]); free(ws->pend_tau[i]); free(ws->pend_seq[i]); }
@@ -1102,6 +1143,8 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   ws->hi_f = (double*)calloc((size_t)n, sizeof(double));
   ws->fire = (char*)calloc((size_t)n, 1);
   ws->ev_count = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
+  ws->sat = (char*)calloc((size_t)n, 1);
+  ws->sat_since = (double*)calloc((size_t)n, sizeof(double));
   ws->seq = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws->applied_seq = (elgen_int*)calloc((size_t)n, sizeof(elgen_int));
   ws->tau_tmp = (double*)calloc((size_t)P, sizeof(double));
@@ -1128,7 +1171,7 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   ok = ok && ws->arg && ws->resp && ws->iw && ws->w && ws->X && ws->Xn && ws->Xs && ws->tau && ws->mem && ws->sq &&
        ws->sv && ws->last_event && ws->bucket && ws->bucket_count && ws->last_step && ws->run_len &&
        ws->first_bracket && ws->lo_theta && ws->lo_f && ws->hi_theta && ws->hi_f && ws->fire && ws->ev_count &&
-       ws->seq && ws->applied_seq && ws->tau_tmp;
+       ws->seq && ws->applied_seq && ws->tau_tmp && ws->sat && ws->sat_since;
   if (!ok) {
     snprintf(res->message, sizeof res->message, "out of memory for %lld agents", (long long)n);
     res->status = ELGEN_NO_MEMORY;
@@ -1199,10 +1242,16 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   return 1;
 }
 
-static void reset_result(elgen_result* res) {
+static void reset_result(elgen_result* res, elgen_int n) {
   res->n_out = 0; res->n_events = 0; res->steps = 0; res->rejected = 0; res->n_lost = 0;
   res->status = ELGEN_OK; res->status_agent = -1; res->status_time = 0.0; res->message[0] = 0;
   res->t_final = 0.0; res->progress_t = 0.0; res->fast_path = 0;
+  for (elgen_int k = 0; k < n * P; ++k) {
+    if (res->peak_tau) res->peak_tau[k] = 0.0;
+    if (res->peak_demand) res->peak_demand[k] = 0.0;
+  }
+  if (res->saturated_time)
+    for (elgen_int i = 0; i < n; ++i) res->saturated_time[i] = 0.0;
 }
 
 int elgen_simulate(const elgen_problem* pb, elgen_result* res) { return elgen_simulate_ex(pb, res, NULL); }
@@ -1231,7 +1280,7 @@ static int exec_setup(ws_t* ws, elgen_exec* ex) {
 
 int elgen_simulate_ex(const elgen_problem* pb, elgen_result* res, elgen_exec* ex) {
   ws_t ws;
-  reset_result(res);
+  reset_result(res, pb->n);
   if (check_problem(pb, res) != ELGEN_OK) return (int)res->status;
   if (ws_alloc(&ws, pb, res)) {
     if (exec_setup(&ws, ex)) {
@@ -1261,7 +1310,7 @@ elgen_stepper* elgen_stepper_new(const elgen_problem* pb, int* status, char* mes
     s->pb = *pb;
     s->pb.cap_out = s->pb.cap_out < 2 ? 2 : s->pb.cap_out;   /* no output buffers are used */
     if (!(s->pb.out_dt > 0.0)) s->pb.out_dt = s->pb.h;
-    reset_result(&s->res);
+    reset_result(&s->res, 0);
     if (s->pb.method != ELGEN_RK4) {
       snprintf(s->res.message, sizeof s->res.message, "elgen_stepper runs rk4 only");
       s->res.status = ELGEN_BAD_INPUT;
@@ -1302,4 +1351,177 @@ void elgen_stepper_free(elgen_stepper* s) {
   if (!s) return;
   ws_free(&s->ws);
   free(s);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* elgen_stepper: FMU state and Model Exchange access (elgen_api.h)                            */
+#define STEPPER_STATE_MAGIC 0x454c47535441544cLL     /* "ELGSTATL" */
+
+/* the bytes of the dynamic state: one writer (save) and one reader (restore) walk the same list */
+typedef struct {
+  unsigned char* w;          /* save: destination (NULL: only count) */
+  const unsigned char* r;    /* restore: source */
+  size_t at, size;
+  int bad;
+} stepper_cursor;
+
+static void cur_bytes(stepper_cursor* c, void* v, size_t len) {
+  if (c->bad) return;
+  if (c->r) {
+    if (len > c->size - c->at) { c->bad = 1; return; }
+    memcpy(v, c->r + c->at, len);
+  } else if (c->w) {
+    memcpy(c->w + c->at, v, len);
+  }
+  c->at += len;
+}
+
+/* the fixed-size part: every field but the link's updates in flight */
+static void stepper_fixed(stepper_cursor* c, elgen_stepper* s) {
+  ws_t* ws = &s->ws;
+  elgen_result* res = &s->res;
+  const elgen_int n = ws->n, len = ws->len;
+  elgen_int stop = ws->stop;
+  cur_bytes(c, &s->k, sizeof s->k);
+  cur_bytes(c, &ws->t, sizeof ws->t);
+  cur_bytes(c, &stop, sizeof stop);
+  cur_bytes(c, &ws->rng, sizeof ws->rng);
+  cur_bytes(c, &res->n_events, sizeof res->n_events);
+  cur_bytes(c, &res->n_lost, sizeof res->n_lost);
+  cur_bytes(c, &res->steps, sizeof res->steps);
+  cur_bytes(c, &res->rejected, sizeof res->rejected);
+  cur_bytes(c, &res->status, sizeof res->status);
+  cur_bytes(c, &res->status_agent, sizeof res->status_agent);
+  cur_bytes(c, &res->status_time, sizeof res->status_time);
+  cur_bytes(c, &res->t_final, sizeof res->t_final);
+  cur_bytes(c, res->message, sizeof res->message);
+  cur_bytes(c, ws->X, sizeof(double) * (size_t)len);
+  cur_bytes(c, ws->tau, sizeof(double) * (size_t)(n * P));
+  if (NM) cur_bytes(c, ws->mem, sizeof(double) * (size_t)(n * NM));
+  cur_bytes(c, ws->last_event, sizeof(double) * (size_t)n);
+  cur_bytes(c, ws->bucket, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->bucket_count, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->last_step, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->run_len, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->ev_count, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->seq, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->applied_seq, sizeof(elgen_int) * (size_t)n);
+  cur_bytes(c, ws->sat, (size_t)n);                            /* saturation (pb->saturate) */
+  cur_bytes(c, ws->sat_since, sizeof(double) * (size_t)n);
+  ws->stop = (int)stop;
+}
+
+static size_t stepper_header_size(void) { return 6 * sizeof(elgen_int); }
+
+size_t elgen_stepper_state_size(const elgen_stepper* s) {
+  stepper_cursor c = {NULL, NULL, 0, 0, 0};
+  if (!s) return 0;
+  stepper_fixed(&c, (elgen_stepper*)s);       /* counting only: nothing is read or written */
+  return stepper_header_size() + c.at +
+         (s->ws.link ? (size_t)s->ws.n * sizeof(elgen_int) +
+                           (size_t)s->ws.n_pending * (sizeof(double) + sizeof(elgen_int) + sizeof(double) * P)
+                     : 0);
+}
+
+int elgen_stepper_save(const elgen_stepper* s, void* buf, size_t size) {
+  if (!s || !buf || size < elgen_stepper_state_size(s)) return ELGEN_BAD_INPUT;
+  elgen_stepper* m = (elgen_stepper*)s;        /* the cursor's fields are only read */
+  const ws_t* ws = &s->ws;
+  elgen_int head[6] = {STEPPER_STATE_MAGIC, ws->n, ws->len, NM, P, ws->link ? ws->n_pending : -1};
+  stepper_cursor c = {(unsigned char*)buf, NULL, 0, size, 0};
+  cur_bytes(&c, head, sizeof head);
+  stepper_fixed(&c, m);
+  if (ws->link)
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      cur_bytes(&c, &ws->pend_n[i], sizeof(elgen_int));
+      for (elgen_int k = 0; k < ws->pend_n[i]; ++k) {
+        double t = ws->pend_t[i][k];
+        cur_bytes(&c, &t, sizeof t);
+        cur_bytes(&c, &ws->pend_seq[i][k], sizeof(elgen_int));
+        cur_bytes(&c, ws->pend_tau[i] + k * P, sizeof(double) * P);
+      }
+    }
+  return c.bad ? ELGEN_BAD_INPUT : ELGEN_OK;
+}
+
+int elgen_stepper_restore(elgen_stepper* s, const void* buf, size_t size) {
+  if (!s || !buf) return ELGEN_BAD_INPUT;
+  ws_t* ws = &s->ws;
+  elgen_int head[6] = {0, 0, 0, 0, 0, 0};
+  stepper_cursor c = {NULL, (const unsigned char*)buf, 0, size, 0};
+  cur_bytes(&c, head, sizeof head);
+  if (c.bad || head[0] != STEPPER_STATE_MAGIC || head[1] != ws->n || head[2] != ws->len || head[3] != NM ||
+      head[4] != P || (head[5] >= 0) != (ws->link != 0))
+    return ELGEN_BAD_INPUT;
+  /* the fixed part into a scratch stepper first: a bad buffer leaves s unchanged */
+  const size_t fixed_at = c.at;
+  stepper_cursor probe = {NULL, NULL, 0, 0, 0};
+  stepper_fixed(&probe, s);
+  if (probe.at > size - c.at) return ELGEN_BAD_INPUT;
+  {
+    elgen_int k = 0;
+    memcpy(&k, (const unsigned char*)buf + fixed_at, sizeof k);
+    if (k < 0 || k > s->nsteps) return ELGEN_BAD_INPUT;
+  }
+  /* the link's updates: counts checked before anything changes */
+  size_t at = fixed_at + probe.at;
+  elgen_int total = 0;
+  if (ws->link) {
+    const size_t entry = sizeof(double) + sizeof(elgen_int) + sizeof(double) * P;
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      elgen_int m = 0;
+      if (sizeof m > size - at) return ELGEN_BAD_INPUT;
+      memcpy(&m, (const unsigned char*)buf + at, sizeof m);
+      at += sizeof m;
+      if (m < 0 || m > head[5] - total || (size_t)m > (size - at) / entry) return ELGEN_BAD_INPUT;
+      at += (size_t)m * entry;
+      total += m;
+    }
+    if (total != head[5]) return ELGEN_BAD_INPUT;
+    for (elgen_int i = 0; i < ws->n; ++i) ws->pend_n[i] = 0;
+    ws->n_pending = 0;
+  }
+  if (at != size) return ELGEN_BAD_INPUT;
+  stepper_fixed(&c, s);
+  if (ws->link) {
+    for (elgen_int i = 0; i < ws->n; ++i) {
+      elgen_int m = 0;
+      cur_bytes(&c, &m, sizeof m);
+      for (elgen_int k = 0; k < m && !c.bad; ++k) {
+        double t = 0.0, tau[P] = {0.0};
+        elgen_int seq = 0;
+        cur_bytes(&c, &t, sizeof t);
+        cur_bytes(&c, &seq, sizeof seq);
+        cur_bytes(&c, tau, sizeof tau);
+        if (!push_update(ws, i, t, seq, tau)) {
+          set_status(ws, ELGEN_NO_MEMORY, i, ws->t, "out of memory for the updates in flight");
+          return ELGEN_NO_MEMORY;
+        }
+      }
+    }
+  }
+  s->res.progress_t = ws->t;
+  return c.bad ? ELGEN_BAD_INPUT : ELGEN_OK;
+}
+
+void elgen_stepper_set(elgen_stepper* s, double t, const double* X) {
+  if (X && X != s->ws.X) memcpy(s->ws.X, X, sizeof(double) * (size_t)s->ws.len);
+  s->ws.t = t;
+  s->res.progress_t = t;
+}
+
+void elgen_stepper_rates(elgen_stepper* s, double* Xdot) { network_rhs(&s->ws, s->ws.X, s->ws.t, Xdot); }
+
+void elgen_stepper_triggers(elgen_stepper* s, double* f) {
+  ws_t* ws = &s->ws;
+  all_sums(ws, ws->X);
+  for (elgen_int i = 0; i < ws->n; ++i) f[i] = call_trigger(ws, ws->X + XO(i), ws->sq + i * P, ws->sv + i * P, i, ws->t);
+}
+
+int elgen_stepper_fire(elgen_stepper* s, const char* fire) {
+  ws_t* ws = &s->ws;
+  all_sums(ws, ws->X);
+  for (elgen_int i = 0; i < ws->n && !ws->stop; ++i)
+    if (fire[i]) take_event(ws, ws->X, i, ws->t, -1);    /* step -1: no rk4 grid, no consecutive-steps rule */
+  return (int)s->res.status;
 }

@@ -59,6 +59,12 @@ typedef struct {
   double* ev_time;
   double* tau_held;
   int* events;
+  /* the held inputs' peaks (n, p) and, with tau_max (n, p; NULL: no saturation), whether each follower's held
+     input is clamped (n), since when, and the time it was (elgen/cosim/run.py's HeldInputs) */
+  double* peak;
+  const double* tau_max;
+  unsigned char* sat_on;
+  double *sat_since, *sat_time;
   long long n_out, n_events, steps;
   double t_final;
   int status, ctrl_status;
@@ -113,6 +119,24 @@ static int log_event(elgen_mjloop* L, long long i, double t, long long k) {
   return 1;
 }
 
+/* after a controllers' step with events at t: the peaks, and the saturation of the followers with an event */
+static void held_update(elgen_mjloop* L, double t) {
+  const long long n = L->n, p = L->p;
+  for (long long j = 0; j < n * p; ++j) {
+    const double a = fabs(L->tau_held[j]);
+    if (a > L->peak[j]) L->peak[j] = a;
+  }
+  if (!L->tau_max) return;
+  for (long long i = 0; i < n; ++i) {
+    if (!L->events[i]) continue;
+    if (L->sat_on[i]) L->sat_time[i] += t - L->sat_since[i];
+    int on = 0;
+    for (long long k = 0; k < p; ++k) on |= fabs(L->tau_held[i * p + k]) >= L->tau_max[i * p + k];
+    L->sat_on[i] = (unsigned char)on;
+    L->sat_since[i] = t;
+  }
+}
+
 /* every controller at t; 0 when one failed (status set) */
 static int step_controllers(elgen_mjloop* L, double t) {
   long long bad = -1;
@@ -143,6 +167,7 @@ int elgen_mjloop_run(elgen_mjloop* L, long long* run_len, long long* last_step, 
   }
   for (long long i = 0; i < n; ++i) { run_len[i] = 0; last_step[i] = -10; }
   if (!step_controllers(L, 0.0)) return L->status;      /* t = 0: an event of every follower */
+  held_update(L, 0.0);
   for (long long i = 0; i < n; ++i)
     if (L->events[i] && !log_event(L, i, 0.0, 0)) return L->status;
   record(L, 0.0);
@@ -182,6 +207,9 @@ int elgen_mjloop_run(elgen_mjloop* L, long long* run_len, long long* last_step, 
       continue;
     }
     if (!step_controllers(L, t)) break;
+    int any = 0;
+    for (long long i = 0; i < n; ++i) any |= L->events[i];
+    if (any) held_update(L, t);
     for (long long i = 0; i < n; ++i) {
       if (!L->events[i]) continue;
       if (!log_event(L, i, t, k)) break;
