@@ -52,7 +52,7 @@ from .cache import DEFAULT_ROOT, ENV_ROOT, root_folder  # noqa: F401  (root_fold
 from .compiler import CFLAGS, Compiler, find_compiler, model_cflags
 from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_block, fast_functions, rhs_uses_sums,
                        structure_prefix, structures_header, work_sizes, write_sources)
-from .simd import ISAS, SIMD_SOURCE, NotVectorizable, isa_unit, simd_source
+from .simd import ISAS, O2_INSTRUCTIONS, SIMD_SOURCE, NotVectorizable, isa_flags, isa_unit, simd_source
 
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_driver_threads.c",
               "elgen_driver_threads_dopri5.c", "elgen_controller.h",
@@ -117,6 +117,7 @@ def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = 
     h = hashlib.sha256()
     parts = {"agent_c": agent_c, "model_c": model_c, "model_cflags": list(_model_flags(compiler, model_c)),
              "simd_c": simd_c, "simd_isas": {k: list(v[1]) for k, v in ISAS.items()} if simd_c else {},
+             "simd_o2": O2_INSTRUCTIONS,
              "layout": layout, "elgen": __version__, "casadi": ca.__version__,
              "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT,
              "csrc": {f: _csrc(f) for f in (*CSRC_FILES, "elgen.h.in")}}
@@ -476,9 +477,12 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     simd_units = []
     if simd_c:                                   # the SIMD form: one unit per instruction set
         (tmp / f"{SIMD_SOURCE}_kernels.c").write_text(simd_c)
-        for isa, (_, flags) in ISAS.items():
+        per = (fast_info or {}).get("simd", {}).get("functions", {})
+        per = per.get("structures", [per])
+        size = sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
+        for isa in ISAS:
             (tmp / f"{SIMD_SOURCE}_{isa}.c").write_text(isa_unit(isa))
-            simd_units.append((f"{SIMD_SOURCE}_{isa}.c", tuple(compiler.cflags) + flags))
+            simd_units.append((f"{SIMD_SOURCE}_{isa}.c", isa_flags(tuple(compiler.cflags), isa, size)))
     simd_make = "".join(f"\t$(CC) {' '.join(fl)} -c -o {Path(u).stem}.o {u}\n" for u, fl in simd_units)
     simd_objs = "".join(f" {Path(u).stem}.o" for u, _ in simd_units)
     (tmp / "Makefile").write_text(Template(_csrc("Makefile.in")).substitute(

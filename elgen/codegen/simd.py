@@ -26,6 +26,8 @@ import casadi as ca
 
 # ISA name -> (lanes, compiler flags); the order is the driver's preference
 ISAS = {"avx512": (8, ("-mavx512f",)), "avx2": (4, ("-mavx2",))}
+O2_INSTRUCTIONS = 2000     # SIMD units whose kernels hold more instructions are compiled at -O2 (half the time;
+                           # the explicit vector code does not need -O3's extra passes)
 SIMD_SOURCE = "elgen_simd"             # elgen_simd_kernels.c (generated) + elgen_simd_<isa>.c (one per ISA)
 
 _VECTOR = {ca.OP_ADD: "({a} + {b})", ca.OP_SUB: "({a} - {b})", ca.OP_MUL: "({a} * {b})", ca.OP_DIV: "({a} / {b})",
@@ -44,6 +46,9 @@ _LIBM = {ca.OP_SIN: "sin({a})", ca.OP_COS: "cos({a})", ca.OP_TAN: "tan({a})", ca
          ca.OP_FMOD: "fmod({a}, {b})", ca.OP_LOG1P: "log1p({a})", ca.OP_EXPM1: "expm1({a})",
          ca.OP_HYPOT: "hypot({a}, {b})", ca.OP_ASINH: "asinh({a})", ca.OP_ACOSH: "acosh({a})",
          ca.OP_ATANH: "atanh({a})"}
+
+
+INLINE_MAX = 400          # kernels up to this many instructions are inlined into their group functions
 
 
 class NotVectorizable(ValueError):
@@ -136,9 +141,11 @@ def kernel(f: ca.Function, name: str) -> Kernel:
             libm += op in _LIBM
         else:
             raise NotVectorizable(f"{f.name()}: operation {op} (instruction {k}) has no SIMD form")
+    # a big kernel is compiled once (its callers call it): inlined into each, it would be compiled each time
+    linkage = "static inline" if n <= INLINE_MAX else "static __attribute__((noinline))"
     text = (f"/* {f.name()} over ELGEN_W followers: {n} instructions, {libm} libm call(s) per lane (vm: sin and cos\n"
             f"   by elgen_vsincos instead) */\n"
-            f"static inline void {name}(const double* const* in, double* const* out, int nl, int vm) {{\n"
+            f"{linkage} void {name}(const double* const* in, double* const* out, int nl, int vm) {{\n"
             + "\n".join(body) + "\n  (void)nl; (void)vm;\n}\n")
     return Kernel(name=name, text=text, libm_calls=libm, instructions=n)
 
@@ -304,7 +311,7 @@ def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tu
     """elgen_simd_kernels.c: for every structure its rhs and trigger kernels and group functions, and the two
     entry points the driver calls (per ISA: ELGEN_SIMD appends the ISA's suffix). Raises NotVectorizable."""
     by_name = {f.name(): f for f in fast}
-    parts, info, locals_ = [], [], []
+    parts, info, locals_, rhs_fs = [], [], [], []
     for s, pre in enumerate(prefixes):
         per = {}
         for fn in ("rhs", "trigger"):
@@ -314,17 +321,16 @@ def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tu
             if fn == "trigger":
                 parts.append(trigger_round_function(f, s, k.name, mixed))
             if fn == "rhs":
-                parts.append(group_function(f, fn, s, k.name, mixed))
-                parts.append(soa_function(f, s, k.name))
-                local = rk4_local(f)
-                if local:
-                    parts.append(rk4_group_function(f, s, k.name, mixed))
-                locals_.append(local)
+                parts.append(group_function(f, fn, s, k.name, mixed))         # dopri5, rk4 started elsewhere
+                locals_.append(rk4_local(f))
+                rhs_fs.append((s, f, k.name))
             per[fn] = {"instructions": k.instructions, "libm_calls_per_lane": k.libm_calls,
                        "reads_memory": f.name_in().index("m") in _used_inputs(f) if "m" in f.name_in() else False}
         info.append(per)
-    for fn, kind, args in (("rhs", "group", "elgen_simd_args"), ("rhs", "soa", "elgen_simd_soa"),
-                           ("trigger", "round", "elgen_simd_trig")):
+    for s, f, kname in rhs_fs:                   # rk4: a group at a time, or on the SoA stage arrays
+        parts.append(rk4_group_function(f, s, kname, mixed) if all(locals_) else soa_function(f, s, kname))
+    for fn, kind, args in (("rhs", "group", "elgen_simd_args"), ("trigger", "round", "elgen_simd_trig")) + (
+            () if all(locals_) else (("rhs", "soa", "elgen_simd_soa"),)):
         cases = " ".join(f"case {s}: ELGEN_SIMD(elgen_s{s}_{fn}_{kind})(a, g + j); break;" for s in range(len(prefixes)))
         entry = f"elgen_simd_{fn}" + {"group": "", "soa": "_soa", "round": "_round"}[kind]
         parts.append(f"void ELGEN_SIMD({entry})(const {args}* a, const elgen_simd_group* g, "
@@ -342,6 +348,12 @@ def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tu
     out = {"structures": info} if mixed else dict(info[0])
     out["rk4_by_group"] = all(locals_)
     return head + "\n".join(parts), out
+
+
+def isa_flags(cflags: tuple[str, ...], isa: str, instructions: int) -> tuple[str, ...]:
+    """The unit's flags: elgen's, -O2 instead of -O3 for big kernels, and the instruction set's."""
+    base = tuple("-O2" if f == "-O3" and instructions > O2_INSTRUCTIONS else f for f in cflags)
+    return base + ISAS[isa][1]
 
 
 def isa_unit(isa: str) -> str:

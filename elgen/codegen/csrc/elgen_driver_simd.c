@@ -51,7 +51,10 @@ static int simd_choose(int want, struct simd_ws* v) {
   __builtin_cpu_init();
   if ((want < 0 || want >= 8) && __builtin_cpu_supports("avx512f")) {
     v->isa = "avx512"; v->rhs = elgen_simd_rhs_avx512;
-    v->rhs_soa = elgen_simd_rhs_soa_avx512; v->axpy = elgen_simd_axpy_avx512; v->final = elgen_simd_rk4_final_avx512;
+    v->axpy = elgen_simd_axpy_avx512; v->final = elgen_simd_rk4_final_avx512;
+#if !ELGEN_SIMD_RK4_LOCAL
+    v->rhs_soa = elgen_simd_rhs_soa_avx512;
+#endif
     v->trigger_round = elgen_simd_trigger_round_avx512;
 #if ELGEN_SIMD_RK4_LOCAL
     v->rk4_local = elgen_simd_rk4_local_avx512;
@@ -60,7 +63,10 @@ static int simd_choose(int want, struct simd_ws* v) {
   }
   if ((want < 0 || want >= 4) && __builtin_cpu_supports("avx2")) {
     v->isa = "avx2"; v->rhs = elgen_simd_rhs_avx2;
-    v->rhs_soa = elgen_simd_rhs_soa_avx2; v->axpy = elgen_simd_axpy_avx2; v->final = elgen_simd_rk4_final_avx2;
+    v->axpy = elgen_simd_axpy_avx2; v->final = elgen_simd_rk4_final_avx2;
+#if !ELGEN_SIMD_RK4_LOCAL
+    v->rhs_soa = elgen_simd_rhs_soa_avx2;
+#endif
     v->trigger_round = elgen_simd_trigger_round_avx2;
 #if ELGEN_SIMD_RK4_LOCAL
     v->rk4_local = elgen_simd_rk4_local_avx2;

@@ -264,6 +264,19 @@ typedef struct {
 
 static elgen_int par_x0(const ws_t* ws, elgen_int i) { return i < ws->n ? XO(i) : ws->len; }
 
+/* the closed loop of followers [lo, hi) at X (network_rhs's loop; not inlined, so a big agent's closed loop is
+   compiled once more here, not once per caller) */
+static __attribute__((noinline)) void rhs_range(ws_t* ws, const double* X, double t, double* Xdot, elgen_int lo,
+                                                elgen_int hi) {
+  double sq[P] = {0.0}, sv[P] = {0.0};
+  for (elgen_int i = lo; i < hi; ++i) {
+#if ELGEN_RHS_SUMS
+    neighbour_sums(ws, X, i, sq, sv);
+#endif
+    call_rhs(ws, X + XO(i), sq, sv, ws->tau + i * P, i, &t, Xdot + XO(i));
+  }
+}
+
 /* rk4's stages of one thread's followers (the one-thread arithmetic: network_rhs per follower, or the SIMD
    form per group); the threads meet between stages when a closed loop reads its neighbours' stage states */
 static void par_rk4_job(ws_t* ws, int tid, void* argp) {
@@ -285,14 +298,7 @@ static void par_rk4_job(ws_t* ws, int tid, void* argp) {
     const double* in = X;
     const double tt[4] = {t, t + 0.5 * hk, t + 0.5 * hk, t_next};
     for (int s = 0; s < 4; ++s) {
-      double sq[P] = {0.0}, sv[P] = {0.0};
-      double tstage = tt[s];
-      for (elgen_int i = lo; i < hi; ++i) {
-#if ELGEN_RHS_SUMS
-        neighbour_sums(ws, in, i, sq, sv);
-#endif
-        call_rhs(ws, in + XO(i), sq, sv, ws->tau + i * P, i, &tstage, Kk[s] + XO(i));
-      }
+      rhs_range(ws, in, tt[s], Kk[s], lo, hi);
 #if ELGEN_RHS_SUMS
       par_barrier(ws);                     /* every follower has read the stage state */
 #endif
@@ -364,20 +370,13 @@ static void par_trigger_job(ws_t* ws, int tid, void* argp) {
 static void par_rhs_job(ws_t* ws, int tid, void* argp) {
   const par_args* a = (const par_args*)argp;
   struct par_ws* P_ = ws->par;
-  double tstage = a->t;
 #if SIMD_FORM
   if (ws->simd) {
     simd_network_rhs_range(ws, a->Xin, a->t, a->Xdot, P_->glo[tid], P_->ghi[tid]);
     return;
   }
 #endif
-  double sq[P] = {0.0}, sv[P] = {0.0};
-  for (elgen_int i = P_->lo[tid]; i < P_->hi[tid]; ++i) {
-#if ELGEN_RHS_SUMS
-    neighbour_sums(ws, a->Xin, i, sq, sv);
-#endif
-    call_rhs(ws, a->Xin + XO(i), sq, sv, ws->tau + i * P, i, &tstage, a->Xdot + XO(i));
-  }
+  rhs_range(ws, a->Xin, a->t, a->Xdot, P_->lo[tid], P_->hi[tid]);
 }
 
 static void par_network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
