@@ -13,11 +13,13 @@ Measures, in one process:
      rk4 (h = 5e-5) and dopri5 (the spec's tolerances) against a dopri5 reference at rtol 1e-12;
   7. the cold build of a 7-DOF Franka Panda (specs/agents/panda.urdf, tip panda_link8);
   8. the command line: `elgen --help` and `elgen simulate sim2_directed.toml --t-end 0.01` (default
-     plots, warm cache), median of 5 fresh processes.
+     plots, warm cache), median of 5 fresh processes;
+  9. five UR5e with MuJoCo as the plant: elgen cosim's C loop against MuJoCo's own stepping of plant.xml with
+     τ held (bench_mujoco.py), and the Python loop.
 Prints a table and writes JSON. Targets: (1) well under 1 s, (2) >= 100x, (3) flat within 1.5x from
 n = 100 to n = 10 000, (4) cached well under 1 s, cold a few seconds,
 (6) dopri5 at >= 10x fewer RHS evaluations for an equal or smaller event-time error, (7) <= 5 s,
-(8) --help <= 0.3 s, the short simulation <= 1.0 s.
+(8) --help <= 0.3 s, the short simulation <= 1.0 s, (9) C loop <= 1.3x MuJoCo's own stepping.
 """
 from __future__ import annotations
 
@@ -146,6 +148,9 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     results["cli"] = cli_timings()
     from .bench_fleet import measure as measure_fleet
     results["mixed_fleet"] = {str(k): v for k, v in measure_fleet(quick=len(sizes) < 4).items()}
+    results["mujoco"] = mujoco_line(quick=len(sizes) < 4)
+    from .bench_threads import measure as measure_threads
+    results["simd_threads"] = measure_threads(quick=len(sizes) < 4, repeat=repeat)
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
     results["targets"] = {
@@ -154,16 +159,39 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
         "flat_100_to_10000_within_1.5x": (max(big) / min(big) <= 1.5) if len(big) >= 2 else None,
         "flatness_ratio": max(big) / min(big) if len(big) >= 2 else None,
         "cached_build_under_1s": cached < 1.0,
-        "roofline_within_1.2x": results["roofline"]["ratio"] <= 1.2 and results["roofline"]["same_events"],
+        "roofline_within_0.7x": results["roofline"]["ratio"] <= 0.7 and results["roofline"]["same_events"],
+        "fleets_simd_within_0.4x_of_scalar": all(r["simd_over_scalar"] <= 0.4 and r["same_runs"]
+                                                 for r in results["simd_threads"]["fleets"]),
+        "fleets_vector_math_within_0.4x_of_scalar": all(r["vector_over_scalar"] <= 0.4
+                                                        for r in results["simd_threads"]["fleets"]),
+        "roofline_vector_math_within_0.7x": results["roofline"]["vector_ratio"] <= 0.7,
+        "two_threads_1.7x_at_largest_fleet": results["simd_threads"]["fleets"][-1]["two_threads_speedup"] >= 1.7,
         "dopri5_10x_fewer_rhs_no_larger_error": all(d["rhs_ratio"] >= 10 and d["dopri5"]["event_error_s"]
                                                     <= d["rk4"]["event_error_s"] for d in results["dopri5"]),
         "panda_cold_build_under_5s": results["panda"]["cold_s"] <= 5.0,
         "help_under_0.3s": results["cli"]["help_s"] <= 0.3,
         "short_simulate_under_1s": results["cli"]["simulate_s"] <= 1.0,
+        "mujoco_c_loop_within_1.3x": (results["mujoco"]["c_over_mujoco"] <= 1.3
+                                      and results["mujoco"]["loop"] == "c") if "c_over_mujoco" in results["mujoco"]
+                                     else None,
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
     return results
+
+
+def mujoco_line(quick: bool = False) -> dict:
+    """Five UR5e in MuJoCo: elgen's C loop and Python loop against MuJoCo's own stepping (bench_mujoco.py)."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {"skipped": "the mujoco package is not installed"}
+    from ..cosim.mujoco_loop import LoopUnavailable
+    from .bench_mujoco import measure
+    try:
+        return measure(t_end=0.5 if quick else 3.0)
+    except LoopUnavailable as exc:
+        return {"skipped": f"the MuJoCo C loop is not available: {exc}"}
 
 
 def urdf_forward_dynamics(repeat: int, n_states: int = 20000) -> dict:
@@ -303,10 +331,12 @@ def print_table(r: dict) -> None:
     ]
     print(tabulate(rows, headers=["benchmark", "time", "per step", "note"], tablefmt="simple"))
     rf = r["roofline"]
-    print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s, by the hand-written C program (sim2_hand.c, same "
-          f"compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} (target <= 1.2); "
-          f"events {rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ "
-          f"by {rf['max_final_state_difference']:.1e}; elgen's fast path: {rf['fast_path']}")
+    print(f"roofline: Sim 2, 30 s rk4 by elgen {rf['elgen_s']:.3f} s ({rf['form']}), by the hand-written C program "
+          f"(sim2_hand.c, same compiler and flags) {rf['hand_s']:.3f} s: elgen / hand-written = {rf['ratio']:.2f} "
+          f"(target <= 0.7); the scalar fast path {rf['scalar_s']:.3f} s ({rf['scalar_ratio']:.2f}); with vector math "
+          f"{rf['vector_s']:.3f} s ({rf['vector_ratio']:.2f}, not bit-identical: {rf['vector_events']} events); events "
+          f"{rf['events_elgen']} and {rf['events_hand']}, the same: {rf['same_events']}, final states differ by "
+          f"{rf['max_final_state_difference']:.1e}")
     print()
     rows = [[s["n"], s["edges"], s["steps"], f"{s['wall_s']:.3f}", f"{s['per_agent_step_ns']:.1f}",
              f"{s['per_edge_agent_step_ns']:.1f}", s["events"], s["status"]] for s in r["scaling"]]
@@ -340,6 +370,11 @@ def print_table(r: dict) -> None:
     from .bench_fleet import table as fleet_table
     mf = {(int(k) if k.isdigit() else k): v for k, v in r["mixed_fleet"].items()}
     print("\n" + "\n".join(fleet_table(mf)))
+    from .bench_threads import table as threads_table
+    print("\n" + "\n".join(threads_table(r["simd_threads"])))
+    from .bench_mujoco import line as mujoco_text
+    mj = r["mujoco"]
+    print("\n" + (mujoco_text(mj) if "skipped" not in mj else f"MuJoCo plant: skipped ({mj['skipped']})"))
     t = r["targets"]
     print(f"\nflatness n = 100 .. 10 000: max/min = {t['flatness_ratio']:.2f} (target <= 1.5)")
     print("targets: " + ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t.items() if isinstance(v, bool)))

@@ -53,6 +53,13 @@ class Result(ctypes.Structure):
                 ("ev_saturated", ctypes.POINTER(ctypes.c_char))]
 
 
+class Exec(ctypes.Structure):
+    """elgen_exec of elgen_api.h: how a run is executed (the SIMD form, threads) and what ran."""
+    _fields_ = [("simd", c_int), ("threads", c_int), ("min_agents", c_int), ("math", c_int), ("math_used", c_int),
+                ("simd_lanes", c_int), ("threads_used", c_int), ("simd_isa", ctypes.c_char * 16),
+                ("note", ctypes.c_char * 128)]
+
+
 @dataclass
 class Settings:
     """Numbers of the run (from SimulationSpec, with method / t_end resolved)."""
@@ -110,6 +117,11 @@ class RawRun:
     message: str
     wall_time_s: float
     fast_path: bool = False      # the run took the build's fast path (elgen/codegen/specialize.py)
+    simd_lanes: int = 0          # the SIMD form's lanes (0: scalar)
+    simd_isa: str = ""
+    threads: int = 1
+    exec_note: str = ""
+    vector_math: bool = False
     peak_tau: np.ndarray | None = None       # (n, p) max |tau_ik| of the held inputs (applied)
     peak_demand: np.ndarray | None = None    # (n, p) ... as asked for, before saturation
     saturated_time: np.ndarray | None = None  # (n) time each follower's input was saturated
@@ -135,10 +147,12 @@ def _unpack(flat: np.ndarray, widths: np.ndarray, width: int) -> np.ndarray:
 
 
 def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
-        progress: Callable[[float, float], None] | None = None, fleet=None, tau_max=None) -> RawRun:
+        progress: Callable[[float, float], None] | None = None, fleet=None, tau_max=None, simd: int = -1,
+        threads: int = 1, min_agents: int = 0, math: int = 0) -> RawRun:
     """Run one simulation in the compiled library ``lib``. ``fleet``: the FleetInputs of a mixed build
     (x0, par, gains are then its padded rows; the state output comes back padded with NaN); ``tau_max``:
-    (n, p) bounds of the held inputs, applied when ``s.saturate``."""
+    (n, p) bounds of the held inputs, applied when ``s.saturate``. ``simd``, ``threads``, ``min_agents``,
+    ``math``: elgen_exec's (elgen/sim/execution.py; with math 0 the results do not depend on them)."""
     n, p, nx, nm = x0.shape[0], sizes["p"], sizes["nx"], sizes["nm"]
     structure = None
     if fleet is not None:
@@ -191,8 +205,9 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  peak_tau=_ptr(peak_tau, P_dbl), peak_demand=_ptr(peak_demand, P_dbl),
                  saturated_time=_ptr(sat_time, P_dbl),
                  ev_saturated=ev_sat.ctypes.data_as(ctypes.POINTER(ctypes.c_char)) if ev_sat is not None else None)
-    fn = lib.elgen_simulate
-    fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result)]
+    ex = Exec(simd=int(simd), threads=int(threads), min_agents=int(min_agents), math=int(math))
+    fn = lib.elgen_simulate_ex
+    fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result), ctypes.POINTER(Exec)]
     fn.restype = ctypes.c_int
 
     t0 = time.perf_counter()
@@ -200,7 +215,7 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
 
     def work():
         try:
-            fn(ctypes.byref(pb), ctypes.byref(res))
+            fn(ctypes.byref(pb), ctypes.byref(res), ctypes.byref(ex))
         finally:
             done.set()
 
@@ -236,4 +251,6 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   status_agent=int(res.status_agent), status_time=float(res.status_time), message=message,
                   wall_time_s=wall, fast_path=bool(res.fast_path), peak_tau=peak_tau, peak_demand=peak_demand,
                   saturated_time=sat_time if s.saturate else None,
-                  ev_saturated=ev_sat[:E].astype(bool) if ev_sat is not None else None)
+                  ev_saturated=ev_sat[:E].astype(bool) if ev_sat is not None else None, simd_lanes=int(ex.simd_lanes),
+                  simd_isa=ex.simd_isa.decode(), threads=int(ex.threads_used), exec_note=ex.note.decode(errors="replace"),
+                  vector_math=bool(ex.math_used))

@@ -139,6 +139,9 @@ typedef struct {
   double *pc_rhs, *pc_hold, *pc_trigger;   /* their parameter values per follower (at PCO(i, name)) */
   time_share_t tt_rhs, tt_trigger;  /* their time-only values (at TTO(i, name)) */
   elgen_int *pcoff_rhs, *pcoff_hold, *pcoff_trigger, *ttoff_rhs, *ttoff_trigger;   /* (n) mixed builds */
+  struct simd_ws* simd;             /* the SIMD form of this run (elgen_driver_simd.c), NULL: scalar */
+  struct par_ws* par;               /* the threads of this run (elgen_driver_threads.c), NULL: one */
+  casadi_int work_sz[4];            /* sizes of arg, resp, iw, w */
 } ws_t;
 
 static void set_status(ws_t* ws, int status, elgen_int agent, double t, const char* msg) {
@@ -274,9 +277,25 @@ static void all_sums(ws_t* ws, const double* X) {
   for (elgen_int i = 0; i < ws->n; ++i) neighbour_sums(ws, X, i, ws->sq + i * P, ws->sv + i * P);
 }
 
+/* the SIMD form (elgen_driver_simd.c): a build with elgen_simd_<isa>.c units, on x86-64 */
+#if FAST_PATH && defined(ELGEN_SIMD_FORM) && defined(__x86_64__)
+#define SIMD_FORM 1
+#else
+#define SIMD_FORM 0
+#endif
+#if ELGEN_MIXED
+#define XOFFS(ws) ((ws)->xoff)
+#else
+#define XOFFS(ws) ((const elgen_int*)NULL)
+#endif
+#include "elgen_driver_simd.c"
+#include "elgen_driver_threads.c"
+
 /* Xdot = F(X, t) with the held inputs */
 static void network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   double sq[P] = {0.0}, sv[P] = {0.0};
+  if (ws->par) { par_network_rhs(ws, X, t, Xdot); return; }
+  if (ws->simd) { simd_network_rhs(ws, X, t, Xdot); return; }
   for (elgen_int i = 0; i < ws->n; ++i) {
 #if ELGEN_RHS_SUMS
     neighbour_sums(ws, X, i, sq, sv);
@@ -545,26 +564,32 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
   double t_next = (k + 1 == nsteps) ? pb->t_end : (double)(k + 1) * h;
   double hk = t_next - t;
   /* classical RK4, tau held constant over the step */
-  network_rhs(ws, X, t, k1);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k1[c];
-  network_rhs(ws, Xs, t + 0.5 * hk, k2);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k2[c];
-  network_rhs(ws, Xs, t + 0.5 * hk, k3);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + hk * k3[c];
-  network_rhs(ws, Xs, t_next, k4);
-  for (c = 0; c < len; ++c) Xs[c] = X[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  if (ws->par) {
+    par_rk4_stages(ws, X, t, hk, t_next, Xs);        /* the same arithmetic, on the threads' followers */
+  } else if (ws->simd) {
+    simd_rk4_stages(ws, X, t, hk, t_next, Xs);       /* the same arithmetic, W followers at once */
+  } else {
+    network_rhs(ws, X, t, k1);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k1[c];
+    network_rhs(ws, Xs, t + 0.5 * hk, k2);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + 0.5 * hk * k2[c];
+    network_rhs(ws, Xs, t + 0.5 * hk, k3);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + hk * k3[c];
+    network_rhs(ws, Xs, t_next, k4);
+    for (c = 0; c < len; ++c) Xs[c] = X[c] + hk / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  }
   res->steps++;
-  if (!state_ok(ws, Xs, t_next)) return 0;          /* keep the last good state */
-  memcpy(X, Xs, sizeof(double) * len);
+  if (!par_state_good(ws) && !state_ok(ws, Xs, t_next)) return 0;   /* keep the last good state */
+  copy_state(ws, X, Xs);
   t = t_next;
   ws->t = t;
   res->progress_t = t;
   if (ws->n_pending) deliver(ws, t);                 /* delayed updates due by the step's end */
   /* triggers at the step's end (periodic evaluation: at every period_steps-th step); events at t */
   if ((k + 1) % ws->period_steps == 0) {
-    all_sums(ws, X);
+    const double* fv = trigger_round(ws, X, t);     /* the sums, and every f (SIMD form, threads) or NULL */
     for (elgen_int i = 0; i < n; ++i) {
-      double f = call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+      double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       if (!(f < 0.0)) {
         if (isnan(f)) {
           char msg[160];
@@ -633,6 +658,32 @@ static double trigger_dense(ws_t* ws, elgen_int i, double theta, double t) {
   }
   return call_trigger(ws, ws->xi, sq, sv, i, t);
 }
+
+/* each follower of [lo, hi)'s trigger at the samples sidx / nsamp of the step (t, h) up to its first sample with
+   f >= 0 (its bracket) or the earliest bracket found so far; returns that earliest sample (nsamp + 1: none). A
+   follower whose first crossing comes later than the earliest one is not located, so where the scan of the
+   others stops does not change which brackets are used. */
+static elgen_int sample_triggers(ws_t* ws, elgen_int lo, elgen_int hi, double t, double h, elgen_int nsamp) {
+  elgen_int s_min = nsamp + 1;
+  for (elgen_int i = lo; i < hi; ++i) {
+    ws->first_bracket[i] = nsamp + 1;
+    double prev_th = 0.0, prev_f = -1.0;
+    for (elgen_int sidx = 1; sidx <= nsamp && sidx <= s_min; ++sidx) {
+      double th = (double)sidx / (double)nsamp;
+      double f = trigger_dense(ws, i, th, t + th * h);
+      if (isnan(f)) f = 0.0;   /* treated as a crossing; the state check below reports it */
+      if (f >= 0.0) {
+        ws->first_bracket[i] = sidx;
+        ws->lo_theta[i] = prev_th; ws->lo_f[i] = prev_f; ws->hi_theta[i] = th; ws->hi_f[i] = f;
+        if (sidx < s_min) s_min = sidx;
+        break;
+      }
+      prev_th = th; prev_f = f;
+    }
+  }
+  return s_min;
+}
+#include "elgen_driver_threads_dopri5.c"
 
 static double rms_norm(const ws_t* ws, const double* v, const double* y) {
   const elgen_int len = ws->len;
@@ -802,23 +853,7 @@ static void run_dopri5(ws_t* ws) {
       double need = ceil(h / pb->event_resolution);
       if (need > (double)nsamp) nsamp = need > 1e6 ? 1000000 : (elgen_int)need;
     }
-    elgen_int s_min = nsamp + 1;
-    for (elgen_int i = 0; i < n; ++i) {
-      ws->first_bracket[i] = nsamp + 1;
-      double prev_th = 0.0, prev_f = -1.0;
-      for (elgen_int sidx = 1; sidx <= nsamp && sidx <= s_min; ++sidx) {
-        double th = (double)sidx / (double)nsamp;
-        double f = trigger_dense(ws, i, th, t + th * h);
-        if (isnan(f)) f = 0.0;   /* treated as a crossing; the state check below reports it */
-        if (f >= 0.0) {
-          ws->first_bracket[i] = sidx;
-          ws->lo_theta[i] = prev_th; ws->lo_f[i] = prev_f; ws->hi_theta[i] = th; ws->hi_f[i] = f;
-          if (sidx < s_min) s_min = sidx;
-          break;
-        }
-        prev_th = th; prev_f = f;
-      }
-    }
+    elgen_int s_min = ws->par ? par_sample_triggers(ws, t, h, nsamp) : sample_triggers(ws, 0, n, t, h, nsamp);
     if (s_min > nsamp) {                    /* no event in this step */
       record_dense(ws, t, h, t + h, &next_sample);
       double t_new = last ? t_stop : t + h;
@@ -839,10 +874,10 @@ static void run_dopri5(ws_t* ws) {
       }
       {
         if (sample) {
-          all_sums(ws, X);
+          const double* fv = trigger_round(ws, X, t);
           for (elgen_int i = 0; i < n && !ws->stop; ++i) {
             if (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t))) continue;
-            double f = call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+            double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
             if (isnan(f)) {
               char msg[160];
               snprintf(msg, sizeof msg, "trigger function of agent %lld is NaN at t = %.9g", (long long)(i + 1), t);
@@ -878,10 +913,10 @@ static void run_dopri5(ws_t* ws) {
     t = t_star;
     res->progress_t = t;
     /* every agent with f >= 0 at t_star has an event now (simultaneous events together) */
-    all_sums(ws, X);
+    const double* fv = trigger_round(ws, X, t);
     for (elgen_int i = 0; i < n; ++i) {
       double f = (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t)))
-                     ? -1.0 : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+                     ? -1.0 : fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       ws->fire[i] = !(f < 0.0);
       if (isnan(f)) {
         char msg[160];
@@ -977,6 +1012,7 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
 
 static void ws_free(ws_t* ws) {
   int k;
+  par_free(ws);                     /* the threads first: they use what follows */
   free(ws->arg); free(ws->resp); free(ws->iw); free(ws->w);
   free(ws->X); free(ws->Xn); free(ws->Xs);
   for (k = 0; k < 7; ++k) free(ws->K[k]);
@@ -993,6 +1029,7 @@ static void ws_free(ws_t* ws) {
   free(ws->tt_rhs.v); free(ws->tt_rhs.at); free(ws->tt_rhs.src);
   free(ws->tt_trigger.v); free(ws->tt_trigger.at); free(ws->tt_trigger.src);
   free(ws->pcoff_rhs); free(ws->pcoff_hold); free(ws->pcoff_trigger); free(ws->ttoff_rhs); free(ws->ttoff_trigger);
+  simd_free(ws->simd);
   memset(ws, 0, sizeof *ws);
 }
 
@@ -1079,6 +1116,7 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
     ws->koff[i + 1] = ws->koff[i] + st->nk;
   }
 #endif
+  ws->work_sz[0] = sz_arg; ws->work_sz[1] = sz_res; ws->work_sz[2] = sz_iw; ws->work_sz[3] = sz_w;
   ws->arg = (const casadi_real**)calloc((size_t)sz_arg + 8, sizeof(casadi_real*));
   ws->resp = (casadi_real**)calloc((size_t)sz_res + 8, sizeof(casadi_real*));
   ws->iw = (casadi_int*)calloc((size_t)sz_iw + 1, sizeof(casadi_int));
@@ -1216,12 +1254,38 @@ static void reset_result(elgen_result* res, elgen_int n) {
     for (elgen_int i = 0; i < n; ++i) res->saturated_time[i] = 0.0;
 }
 
-int elgen_simulate(const elgen_problem* pb, elgen_result* res) {
+int elgen_simulate(const elgen_problem* pb, elgen_result* res) { return elgen_simulate_ex(pb, res, NULL); }
+
+/* how a run is executed (ex NULL: the defaults): the SIMD form, threads; what ran is written back */
+static int exec_setup(ws_t* ws, elgen_exec* ex) {
+  if (ex) { ex->simd_lanes = 0; ex->threads_used = 1; ex->math_used = 0; ex->simd_isa[0] = 0; ex->note[0] = 0; }
+  if (!simd_setup(ws, ex ? (int)ex->simd : -1, ex ? (int)ex->math : 0, ex)) {
+    snprintf(ws->res->message, sizeof ws->res->message, "out of memory for the SIMD form");
+    ws->res->status = ELGEN_NO_MEMORY;
+    return 0;
+  }
+  if (ex && ws->simd) {
+    ex->simd_lanes = ws->simd->lanes;
+    ex->math_used = ws->simd->vecmath;
+    snprintf(ex->simd_isa, sizeof ex->simd_isa, "%s", ws->simd->isa);
+  }
+  if (!par_setup(ws, ex ? (int)ex->threads : 1, ex ? ex->min_agents : 0, ex)) {
+    snprintf(ws->res->message, sizeof ws->res->message, "cannot start the threads (out of memory or resources)");
+    ws->res->status = ELGEN_NO_MEMORY;
+    return 0;
+  }
+  if (ex) ex->threads_used = ws->par ? ws->par->nt : 1;
+  return 1;
+}
+
+int elgen_simulate_ex(const elgen_problem* pb, elgen_result* res, elgen_exec* ex) {
   ws_t ws;
   reset_result(res, pb->n);
   if (check_problem(pb, res) != ELGEN_OK) return (int)res->status;
   if (ws_alloc(&ws, pb, res)) {
-    if (pb->method == ELGEN_RK4) run_rk4(&ws); else run_dopri5(&ws);
+    if (exec_setup(&ws, ex)) {
+      if (pb->method == ELGEN_RK4) run_rk4(&ws); else run_dopri5(&ws);
+    }
     ws_free(&ws);
   }
   return (int)res->status;
@@ -1253,7 +1317,7 @@ elgen_stepper* elgen_stepper_new(const elgen_problem* pb, int* status, char* mes
     } else {
       check_problem(&s->pb, &s->res);
     }
-    if (s->res.status == ELGEN_OK && ws_alloc(&s->ws, &s->pb, &s->res)) {
+    if (s->res.status == ELGEN_OK && ws_alloc(&s->ws, &s->pb, &s->res) && exec_setup(&s->ws, NULL)) {
       s->nsteps = rk4_steps(&s->pb);
       rk4_begin(&s->ws);
     }
