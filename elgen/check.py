@@ -111,7 +111,8 @@ def proof_rows(proof: dict) -> list[PropertyRow]:
     for name, pb in proof.items():
         lo, hi = (pb.proven, pb.attained) if pb.sense == "lower" else (pb.attained, pb.proven)
         detail = (f"enclosure [{lo:.7g}, {hi:.7g}], gap {pb.gap:.3g}, {pb.boxes} boxes, {pb.seconds:.3g} s "
-                  f"({pb.status}); over {', '.join(pb.variables) or 'no coordinates (constant)'}")
+                  f"({pb.status}){f', peak {pb.peak_mb:.0f} MB' if pb.peak_mb else ''}; "
+                  f"over {', '.join(pb.variables) or 'no coordinates (constant)'}")
         if pb.method != "branch-and-bound":
             detail += f"; by {pb.method}"
         status = "pass" if math.isfinite(pb.proven) else "info"
@@ -130,11 +131,11 @@ def proof_rows(proof: dict) -> list[PropertyRow]:
 
 
 def check(spec: Spec, *, samples: int = 2000, starts: int = 8, seed: int = 0, prove: bool = False,
-          budget: float | None = None, progress=None) -> CheckReport:
+          budget: float | None = None, progress=None, jobs: int = 1) -> CheckReport:
     """Model properties over the operating range, graph conditions, and the controller's assumptions.
 
     ``prove``: also prove k_m, k_M, k_C, k_g by validated branch-and-bound (elgen.proof) within
-    ``budget`` seconds (default elgen.proof.DEFAULT_BUDGET)."""
+    ``budget`` seconds (default elgen.proof.DEFAULT_BUDGET), bounding boxes in ``jobs`` processes."""
     if spec.mixed:
         return _check_fleet(spec, samples, starts, seed, prove)
     props = check_properties(spec.agent, samples=samples, starts=starts, seed=seed)
@@ -143,7 +144,7 @@ def check(spec: Spec, *, samples: int = 2000, starts: int = 8, seed: int = 0, pr
     if prove:
         from .proof import DEFAULT_BUDGET, prove_spec_bounds
         b = DEFAULT_BUDGET if budget is None else budget
-        rep.proof = prove_spec_bounds(spec, budget=b, estimates=props.bounds, progress=progress)
+        rep.proof = prove_spec_bounds(spec, budget=b, estimates=props.bounds, progress=progress, jobs=jobs)
         rep.proof_budget = b
         rep.proof_rows = proof_rows(rep.proof)
     return rep

@@ -21,11 +21,18 @@ def register(sub) -> None:
     p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
                    help="wall time for the proofs of all four bounds (default 120); on expiry the best "
                         "proven bounds are reported with their gap")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="processes that bound boxes in the proofs (default 1); with --prove")
     p.set_defaults(run=run)
 
 
 def _check_budget(args) -> None:
     from ..errors import SpecError
+    if args.jobs is not None:
+        if not args.prove:
+            raise SpecError("--jobs applies only with --prove", key="--jobs")
+        if args.jobs < 1:
+            raise SpecError(f"expected a positive number of processes, got {args.jobs}", key="--jobs")
     if args.budget is None:
         return
     if not args.prove:
@@ -39,12 +46,24 @@ def _print_proof(report) -> None:
     for name, pb in report.proof.items():
         rows.append((name, "lower" if pb.sense == "lower" else "upper", _g(pb.estimate), _g(pb.attained),
                      _g(pb.proven), f"{pb.gap:.2e}" if pb.gap < float("inf") else "inf", str(pb.boxes),
-                     f"{pb.seconds:.2f}", pb.status, "-" if pb.declared is None else
-                     f"{pb.declared:.7g} ({pb.declared_status})"))
-    print_table(rows, ["bound", "proves", "estimate", "attained", "proven", "gap", "boxes", "time [s]", "status",
-                       "declared"],
+                     f"{pb.seconds:.2f}", f"{pb.peak_mb:.0f}" if pb.peak_mb else "-", pb.status, _how(pb.method),
+                     "-" if pb.declared is None else f"{pb.declared:.7g} ({pb.declared_status})"))
+    jobs = max((pb.jobs for pb in report.proof.values()), default=1)
+    print_table(rows, ["bound", "proves", "estimate", "attained", "proven", "gap", "boxes", "time [s]", "peak [MB]",
+                       "status", "method", "declared"],
                 title=f"proven bounds (validated branch-and-bound over the operating range, budget "
-                      f"{report.proof_budget:g} s):")
+                      f"{report.proof_budget:g} s{f', {jobs} processes' if jobs > 1 else ''}):")
+
+
+def _how(method: str) -> str:
+    """The method in a few words (the full text is in the rows above and in --json)."""
+    if method.startswith("structure"):
+        return "structure"
+    if "Christoffel" in method:
+        return "Christoffel tensor of M"
+    if "trigonometric" in method:
+        return "trigonometric form"
+    return "affine forms"
 
 
 def _g(x) -> str:
@@ -57,7 +76,7 @@ def run(args) -> int:
     _check_budget(args)
     spec = load(args)
     report = check(spec, samples=args.samples, starts=args.starts, prove=args.prove, budget=args.budget,
-                   progress=None if args.json else say)
+                   progress=None if args.json else say, jobs=args.jobs or 1)
     if args.json:
         print_json(report.to_dict())
     else:

@@ -7,7 +7,9 @@ Modules: ball (enclosure rules on arb balls), affine (affine forms), sx_arb (SX 
 ball or affine arithmetic), periodic (which coordinates enter only through sin/cos), spectral
 (validated positive definiteness and eigenvalues), enclosure and eigbasis (matrix functions on boxes),
 trigpoly (exact Fourier series of SX graphs), trig_box (Taylor bounds on them, many boxes at once),
-trig_forms (the matrices of the four bounds in that form),
+trig_forms (the matrices of the four bounds in that form), trig_expand (their exact expansion about a box
+centre in sin/cos of the offsets), local_eig and box_qp (λ_max of such an expansion over the box),
+christoffel (k_C from the Christoffel tensor of M's form), pool (worker processes, memory),
 branch_bound (best-first search), model_bounds (the four bounds of an agent), structure (k_m from a URDF
 chain's Lagrangian), network (Γ, Q, L22 quantities as balls), chain (the design chain in ball
 arithmetic), direct (proof of the direct criterion). See docs/proofs.md.
@@ -17,13 +19,13 @@ from .model_bounds import BOUND_NAMES, DEFAULT_BUDGET, ProvenBound, prove_bounds
 from .sx_arb import BallFunction
 
 
-def prove_spec_bounds(spec, *, budget: float = DEFAULT_BUDGET, estimates=None, progress=None) -> dict:
+def prove_spec_bounds(spec, *, budget: float = DEFAULT_BUDGET, estimates=None, progress=None, jobs: int = 1) -> dict:
     """prove_bounds for a spec's agent; a ProofError becomes a SpecError naming the spec file and key."""
     from .structure import armature_floor
     floor = armature_floor(spec)
     try:
         return prove_bounds(spec.agent, budget=budget, estimates=estimates, progress=progress,
-                            floors={"k_m": floor} if floor else None)
+                            floors={"k_m": floor} if floor else None, jobs=jobs)
     except ProofError as exc:
         if exc.key and exc.key.startswith("agent"):
             raise spec.sources.error(exc.key, exc.reason) from None

@@ -39,8 +39,11 @@ class SearchResult:
     proven: float                # proven upper bound of the maximum over the box
     boxes: int                   # bounds computed
     seconds: float
-    status: str                  # converged | budget | box_limit | unresolved (a box cannot be split further)
+    status: str                  # converged | budget | box_limit | memory | unresolved (a box cannot be split further)
     worst_box: tuple = field(default=())   # (lo, hi) of the box holding the proven bound
+    peak_mb: float = 0.0         # largest resident memory of the search's processes seen (MB; 0: not measured)
+    open_max: int = 0            # largest number of open boxes held
+    jobs: int = 1                # processes that bounded boxes
 
     @property
     def gap(self) -> float:
@@ -127,8 +130,10 @@ def maximise(problem: MaxProblem, *, budget: float, rel_tol: float = 1e-4, abs_t
             heapq.heappush(heap, (-cub, counter, clo, chi, cscore))
             counter += 1
     neg_ub, _, lo, hi, _ = heap[0]
+    from .pool import process_rss
     return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(-neg_ub), boxes=n,
-                        seconds=clock() - start, status=status, worst_box=(lo.tolist(), hi.tolist()))
+                        seconds=clock() - start, status=status, worst_box=(lo.tolist(), hi.tolist()),
+                        peak_mb=process_rss() / 2 ** 20, open_max=len(heap))
 
 
 class BatchProblem(Protocol):
@@ -136,73 +141,120 @@ class BatchProblem(Protocol):
     hi: np.ndarray
 
     def bound_batch(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """For boxes (b x nz): (proven upper bounds, split scores b x nz, points b x nz, values there)."""
+        """For boxes (b x nz): (proven upper bounds, split scores b x nz, points b x nz, values there).
+
+        Optional: ``uses_threshold = True`` — also given ``threshold=`` the level below which a box settles (it
+        may then spend more work on the boxes a tighter bound could settle); ``prepare()`` — called once before
+        worker processes are forked (elgen.proof.pool), so that what it builds is shared."""
+
+
+MAX_OPEN = 3_000_000     # open boxes held at most (about 0.3 kB each); beyond it the search ends with status 'memory'
 
 
 def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1e-4, abs_tol: float = 1e-12,
                      max_boxes: int = 50_000_000, seeds: list[tuple[float, np.ndarray]] = (), batch: int = 48,
-                     clock: Callable[[], float] = time.perf_counter) -> SearchResult:
+                     clock: Callable[[], float] = time.perf_counter, jobs: int = 1,
+                     max_open: int = MAX_OPEN) -> SearchResult:
     """``maximise`` for problems that bound many boxes in one call: each round splits the (up to)
-    ``batch`` boxes with the largest bounds, so the top of the heap is still the proven bound."""
+    ``batch`` x ``jobs`` boxes with the largest bounds, so the top of the heap is still the proven bound.
+    ``jobs`` > 1 bounds each round's boxes in that many processes (elgen.proof.pool). A box is held as
+    (−bound, counter, split coordinate, its corners as bytes), about 0.3 kB; a box whose bound settles below
+    best + tol is dropped and only the largest such bound kept; more than ``max_open`` open boxes end the search
+    (status 'memory', the bound proven so far reported)."""
+    from .pool import BoxPool
     start = clock()
     deadline = start + budget
     lo0, hi0, full, best_val, best_pt = _start(problem, seeds)
+    nz = lo0.size
+    thresholded = getattr(problem, "uses_threshold", False)
+    if hasattr(problem, "prepare"):
+        problem.prepare()                         # before the workers fork, so that they share it
+    pool = BoxPool(problem, jobs) if jobs > 1 else None
+    peak = 0
+
+    def measure():
+        nonlocal peak
+        from .pool import process_rss
+        peak = max(peak, pool.rss() if pool is not None else process_rss())
 
     def visit(los, his, caps):
         nonlocal best_val, best_pt
-        ub, score, pts, vals = problem.bound_batch(los, his)
+        kw = {}
+        if thresholded:
+            kw["threshold"] = best_val + max(rel_tol * abs(best_val), abs_tol) if math.isfinite(best_val) else None
+        out = (pool.bound(los, his, **kw) if pool is not None else problem.bound_batch(los, his, **kw))
+        ub, score, pts, vals = out[:4]
         i = int(np.argmax(vals))
         if vals[i] > best_val:
             best_val, best_pt = float(vals[i]), np.asarray(pts[i], float)
         ub = np.where(np.isnan(ub), np.inf, ub)
         return np.minimum(ub, caps), score
 
-    ub, score = visit(lo0[None], hi0[None], np.array([np.inf]))
-    heap = [(-float(ub[0]), 0, lo0, hi0, score[0])]
-    counter, n, status = 1, 1, "converged"
-    pruned = -math.inf          # the largest bound of the boxes dropped as settled (below best + tol)
-    while heap:
-        tol = max(rel_tol * abs(best_val), abs_tol)
-        stop = _stopped(-heap[0][0], best_val, tol, clock(), deadline, n, max_boxes)
-        if stop:
-            status = stop
-            break
-        picked = []
-        while heap and len(picked) < batch and -heap[0][0] > best_val + tol:
-            picked.append(heapq.heappop(heap))
-        if _split_coordinate(picked[0][2], picked[0][3], picked[0][4], full) is None:
-            for item in picked:                    # the box holding the bound cannot be split further
-                heapq.heappush(heap, item)
-            status = "unresolved"
-            break
-        los, his, caps, stuck = [], [], [], []
-        for neg_ub, cnt, lo, hi, sc in picked:
-            k = _split_coordinate(lo, hi, sc, full)
-            if k is None:
-                stuck.append((neg_ub, cnt, lo, hi, sc))
-                continue
-            mid = 0.5 * (lo[k] + hi[k])
-            for a, b in ((lo[k], mid), (mid, hi[k])):
-                clo, chi = lo.copy(), hi.copy()
-                clo[k], chi[k] = a, b
-                los.append(clo)
-                his.append(chi)
-                caps.append(-neg_ub)
-        for item in stuck:
-            heapq.heappush(heap, item)
-        cub, cscore = visit(np.array(los), np.array(his), np.array(caps))
-        settled = best_val + max(rel_tol * abs(best_val), abs_tol)     # non-decreasing as best_val grows
-        for j in range(len(los)):
-            if cub[j] <= settled:                  # it can never be split again: keep only its bound
-                pruned = max(pruned, float(cub[j]))
-                continue
-            heapq.heappush(heap, (-float(cub[j]), counter, los[j], his[j], cscore[j]))
-            counter += 1
-        n += len(los)
+    def record(ub, lo, hi, sc, counter):
+        k = _split_coordinate(lo, hi, sc, full)
+        return (-float(ub), counter, -1 if k is None else k, np.concatenate([lo, hi]).tobytes())
+
+    try:
+        ub, score = visit(lo0[None], hi0[None], np.array([np.inf]))
+        heap = [record(ub[0], lo0, hi0, score[0], 0)]
+        counter, n, status = 1, 1, "converged"
+        pruned = -math.inf          # the largest bound of the boxes dropped as settled (below best + tol)
+        open_max = 1
+        measure()
+        while heap:
+            tol = max(rel_tol * abs(best_val), abs_tol)
+            stop = _stopped(-heap[0][0], best_val, tol, clock(), deadline, n, max_boxes)
+            if stop:
+                status = stop
+                break
+            if len(heap) > max_open:
+                status = "memory"
+                break
+            picked = []
+            while heap and len(picked) < batch * max(jobs, 1) and -heap[0][0] > best_val + tol:
+                picked.append(heapq.heappop(heap))
+            if picked[0][2] < 0:
+                for item in picked:                    # the box holding the bound cannot be split further
+                    heapq.heappush(heap, item)
+                status = "unresolved"
+                break
+            los, his, caps = [], [], []
+            for item in picked:
+                neg_ub, _, k, raw = item
+                if k < 0:
+                    heapq.heappush(heap, item)
+                    continue
+                box = np.frombuffer(raw, dtype=np.float64)
+                lo, hi = box[:nz], box[nz:]
+                mid = 0.5 * (lo[k] + hi[k])
+                for a, b in ((lo[k], mid), (mid, hi[k])):
+                    clo, chi = lo.copy(), hi.copy()
+                    clo[k], chi[k] = a, b
+                    los.append(clo)
+                    his.append(chi)
+                    caps.append(-neg_ub)
+            cub, cscore = visit(np.array(los), np.array(his), np.array(caps))
+            settled = best_val + max(rel_tol * abs(best_val), abs_tol)     # non-decreasing as best_val grows
+            for j in range(len(los)):
+                if cub[j] <= settled:                  # it can never be split again: keep only its bound
+                    pruned = max(pruned, float(cub[j]))
+                    continue
+                heapq.heappush(heap, record(cub[j], los[j], his[j], cscore[j], counter))
+                counter += 1
+            n += len(los)
+            open_max = max(open_max, len(heap))
+            if counter % 4096 < len(los):
+                measure()
+        measure()
+    finally:
+        if pool is not None:
+            pool.close()
     if heap and -heap[0][0] >= pruned:
-        neg_ub, _, lo, hi, _ = heap[0]
-        proven, worst = -neg_ub, (lo.tolist(), hi.tolist())
+        neg_ub, _, _, raw = heap[0]
+        box = np.frombuffer(raw, dtype=np.float64)
+        proven, worst = -neg_ub, (box[:nz].tolist(), box[nz:].tolist())
     else:
         proven, worst = pruned, ()
     return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(proven), boxes=n,
-                        seconds=clock() - start, status=status, worst_box=worst)
+                        seconds=clock() - start, status=status, worst_box=worst, peak_mb=peak / 2 ** 20,
+                        open_max=open_max, jobs=pool.jobs if pool is not None else 1)

@@ -30,6 +30,8 @@ from .errors import ProofError
 from .periodic import periodic_inputs
 from .eigbasis import lambda_extreme_bound
 from .trig_forms import TrigForms, tensor_norm
+from .trig_box import REFINE_MIN_TERMS
+from .trigpoly import NotTrig
 
 BOUND_NAMES = ("k_m", "k_M", "k_C", "k_g")
 DEFAULT_BUDGET = 120.0          # seconds for all four bounds
@@ -55,6 +57,8 @@ class ProvenBound:
     declared: float | None = None
     method: str = "branch-and-bound"                 # or the structural argument that proves it
     every_q: bool = False                            # holds for every q (periodic coordinates, full turns)
+    peak_mb: float = 0.0                             # largest memory of the search's processes (MB; 0: no search)
+    jobs: int = 1                                    # processes that bounded its boxes
 
     @property
     def sense(self) -> str:
@@ -88,7 +92,7 @@ class ProvenBound:
                 "proven": self.proven, "gap": self.gap, "boxes": self.boxes, "seconds": self.seconds,
                 "status": self.status, "point": self.point, "variables": list(self.variables),
                 "declared": self.declared, "declared_status": self.declared_status, "method": self.method,
-                "every_q": self.every_q}
+                "every_q": self.every_q, "peak_mb": self.peak_mb, "jobs": self.jobs}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -187,6 +191,28 @@ class AgentBounds:
         self.f_M = ca.Function("Mf", [q], [ca.densify(self.M)])
         self.f_g = ca.Function("gf", [q], [ca.densify(self.g)])
         self._f_Cj = None                                       # ∂vec(C)/∂q̇, formed when k_C needs it
+        self._christoffel = None
+
+    def christoffel(self):
+        """(elgen.proof.christoffel.Christoffel of M's exact series, δ >= sup ‖C − C_c‖) when M is an exact
+        trigonometric polynomial and C is its Christoffel form (to rounding); else (None, reason)."""
+        if self._christoffel is None:
+            from .christoffel import Christoffel, christoffel_defect
+            H = self.trig.matrix("k_M")
+            if H is None:
+                self._christoffel = (None, self.trig.reason.get("k_M", "M has no exact trigonometric form"))
+            else:
+                try:
+                    delta = christoffel_defect(self.M, self.C, self.model.q_sx, self.model.dq_sx)
+                except NotTrig as exc:
+                    delta, why = math.inf, str(exc)
+                scale = max(float(np.abs(H.w).sum()), 1.0)
+                if delta <= CHRISTOFFEL_DEFECT * scale:
+                    self._christoffel = (Christoffel(H, self.p, order=CHRISTOFFEL_ORDER), delta)
+                else:
+                    self._christoffel = (None, why if delta == math.inf else
+                                         f"C differs from the Christoffel form of M by up to {delta:.3g}")
+        return self._christoffel
 
     def _vars(self, expr: ca.SX) -> tuple[list[int], ca.SX]:
         q = self.model.q_sx
@@ -275,46 +301,86 @@ TRIG_METHOD = {
     "k_g": "branch-and-bound on the exact trigonometric form of g(q)ᵀg(q)",
     "k_C": "branch-and-bound on the exact trigonometric form of Σ_j C_jᵀC_j (k_C <= its λ_max^½)",
 }
+CHRISTOFFEL_METHOD = ("branch-and-bound on the Christoffel tensor of M's exact trigonometric form (k_C <= "
+                      "σ_max of its unfolding; local expansion in sin/cos of the offsets)")
+CHRISTOFFEL_ORDER = 3     # the tensor's expansion order on boxes (M's is one more)
+CHRISTOFFEL_DEFECT = 1e-9 # a C within this (relative to Σ|M's coefficients|) of M's Christoffel form takes that path
 UNFOLDING_TOL = 1e-3
 SMALL_EXACT_DIM = 4       # k_C: the exact search over q and the q̇ direction is also run up to this many variables
 
 
 class _TrigProblem:
+    uses_threshold = True
+
     def __init__(self, H, lo, hi):
         self.H, self.lo, self.hi = H, lo, hi
 
+    def prepare(self):
+        self.H.expansion
+
+    def bound_batch(self, lo, hi, threshold=None):
+        return self.H.bound(lo, hi, threshold)
+
+
+class _ChristoffelProblem:
+    """max of σ_max(B(q))² (B the unfolding of the Christoffel tensor; elgen.proof.christoffel) over a box."""
+
+    def __init__(self, ch, lo, hi):
+        self.ch, self.lo, self.hi = ch, lo, hi
+
     def bound_batch(self, lo, hi):
-        return self.H.bound(lo, hi)
+        ub, score, T = self.ch.bound(lo, hi)
+        p = T.shape[1]
+        val = np.linalg.svd(T.reshape(T.shape[0], p * p, p), compute_uv=False)[:, 0] ** 2
+        return ub, score, 0.5 * (lo + hi), val
 
 
 def _sqrt_up(x: float) -> float:
     return float_up(arb(max(float(x), 0.0)).sqrt()) if math.isfinite(x) else math.inf
 
 
-def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress):
-    """The bound from the exact trigonometric form (elgen.proof.trig_forms), or None when there is none.
-    Returns (SearchResult in the bound's own units, k_m negated; dep; variable names)."""
+def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress, jobs: int = 1):
+    """The bound from the exact trigonometric form (elgen.proof.trig_forms; for k_C, when C's unfolding is
+    too large, the Christoffel tensor of M's form, elgen.proof.christoffel), or None when there is none.
+    Returns (SearchResult in the bound's own units, k_m negated; dep; variable names; method)."""
     t0 = time.perf_counter()
     H = bnd.trig.matrix(name)
-    if H is None:
+    method = TRIG_METHOD[name]
+    delta = 0.0
+    if H is None and name == "k_C":
+        ch, delta = bnd.christoffel()
+        if ch is None:
+            return None
+        problem = _ChristoffelProblem(ch, bnd.lo[ch.dep], bnd.hi[ch.dep])
+        dep, terms = list(ch.dep), ch.M.T
+        method = CHRISTOFFEL_METHOD
+        value_at = lambda z: float(np.linalg.svd(ch.local(z[None], z[None])[1].reshape(ch.p * ch.p, ch.p),
+                                                 compute_uv=False)[0] ** 2)
+    elif H is None:
         return None
+    else:
+        problem = _TrigProblem(H, bnd.lo[H.dep], bnd.hi[H.dep])
+        dep, terms = list(H.dep), H.T
+        if H.T >= REFINE_MIN_TERMS:
+            method += "; boxes near the settling level bounded again by its exact local expansion in sin/cos"
+        value_at = lambda z: float(np.linalg.eigvalsh(H.value(z)[0])[-1])
     share = max(share - (time.perf_counter() - t0), 1e-3)      # forming the series counts against the budget
-    dep = list(H.dep)
     vnames = [bnd.model.coordinates[k] for k in dep]
     if progress:
-        progress(f"proving {name} over {', '.join(vnames) or 'no coordinates'} (exact trigonometric form, "
-                 f"{H.T} terms, budget {share:.3g} s)")
+        progress(f"proving {name} over {', '.join(vnames) or 'no coordinates'} ({method.split(' (')[0]}, "
+                 f"{terms} terms, budget {share:.3g} s{f', {jobs} processes' if jobs > 1 else ''})")
     seeds, cands = [], []
     q_est = None if est is None or est.point.get("q") is None else bnd.in_box(np.asarray(est.point["q"], float))
     if q_est is not None:
-        seeds.append((float(np.linalg.eigvalsh(H.value(q_est[dep])[0])[-1]), q_est[dep]))
+        seeds.append((value_at(q_est[dep]), q_est[dep]))
         cands.append(q_est)
     # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)
     tol = max(rel_tol, UNFOLDING_TOL) if name == "k_C" else rel_tol
-    res = maximise_batched(_TrigProblem(H, bnd.lo[dep], bnd.hi[dep]), budget=share, rel_tol=tol,
-                           seeds=seeds)
+    res = maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs)
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven
+    if delta:
+        proven = float_up(arb(proven) + arb(delta))          # C = C_c + ΔC: ‖C(q, d)‖ <= ‖C_c(q, d)‖ + δ
     cands.insert(0, bnd.full_q(dep, res.point))
     best = None
     for q in cands:
@@ -329,7 +395,8 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
     if name == "k_C" and status == "converged" and (proven - v) > rel_tol * abs(v):
         status = "relaxation"              # the unfolding's maximum is proven; the rest of the gap is the relaxation's
     return SearchResult(attained=v, point=z, proven=proven, boxes=res.boxes, seconds=res.seconds,
-                        status=status, worst_box=res.worst_box), dep, vnames
+                        status=status, worst_box=res.worst_box, peak_mb=res.peak_mb, open_max=res.open_max,
+                        jobs=res.jobs), dep, vnames, method
 
 
 STRUCTURE_ENOUGH = 0.05   # a structural k_m within 5 % of the attained value ends the search for k_m
@@ -337,14 +404,17 @@ STRUCTURE_ENOUGH = 0.05   # a structural k_m within 5 % of the attained value en
 
 def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates: dict | None = None,
                  rel_tol: float = REL_TOL, names=BOUND_NAMES, progress=None,
-                 floors: dict | None = None) -> dict[str, ProvenBound]:
+                 floors: dict | None = None, jobs: int = 1) -> dict[str, ProvenBound]:
     """Proven k_m, k_M, k_C, k_g over the operating range and every follower's parameter values.
 
     ``budget``: wall-time seconds for all of them (a bound that finishes early leaves its time to the
     next); ``estimates``: BoundEstimate's of elgen check (attained values, and the points to report);
     ``floors``: {'k_m': (value, reason)} proven otherwise (elgen.proof.structure): the result is the
-    better of it and the branch-and-bound, and the search is skipped when it is within 5 % already.
+    better of it and the branch-and-bound, and the search is skipped when it is within 5 % already;
+    ``jobs``: processes that bound boxes in the searches on exact trigonometric forms (elgen.proof.pool).
     """
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ProofError(f"the number of processes must be a positive integer, got {jobs!r}", key="--jobs")
     if not (isinstance(budget, (int, float)) and math.isfinite(budget) and budget > 0):
         raise ProofError(f"the budget must be a positive number of seconds, got {budget!r}", key="--budget")
     start = time.perf_counter()
@@ -371,10 +441,9 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
         est = None if estimates is None else estimates.get(name)
         t0 = time.perf_counter()
         exact_too = name == "k_C" and len(_dependent(bnd.C, bnd.model.q_sx)) + bnd.p - 1 <= SMALL_EXACT_DIM
-        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress)
+        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress, jobs)
         if trig is not None:
-            res, dep, vnames = trig
-            methods[name] = TRIG_METHOD[name]
+            res, dep, vnames, methods[name] = trig
             if res.gap <= rel_tol or not exact_too:
                 results[name].append((res, bnd, dep, vnames))
                 continue
@@ -391,7 +460,8 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
         src = old if old.attained >= res.attained else res
         both = SearchResult(attained=src.attained, point=src.point, proven=min(res.proven, old.proven),
                             boxes=res.boxes + old.boxes, seconds=res.seconds + old.seconds,
-                            status=(old if old.proven <= res.proven else res).status)
+                            status=(old if old.proven <= res.proven else res).status, peak_mb=res.peak_mb,
+                            jobs=res.jobs)
         if old.proven <= res.proven:
             methods[name] = "branch-and-bound"
         results[name].append((both, bnd, odep if src is old else dep, onames if src is old else vnames))
@@ -413,7 +483,8 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
             boxes=sum(r[0].boxes for r in results[name]), seconds=sum(r[0].seconds for r in results[name]),
             status=status, variables=vnames, declared=model.bounds_declared.get(name),
             method=methods.get(name, "branch-and-bound"),
-            every_q=all(b.full_turn[k] for r in results[name] for b, dep in [(r[1], r[2])] for k in dep))
+            every_q=all(b.full_turn[k] for r in results[name] for b, dep in [(r[1], r[2])] for k in dep),
+            peak_mb=max(r[0].peak_mb for r in results[name]), jobs=max(r[0].jobs for r in results[name]))
         if name in floors and floors[name][0] > out[name].proven:       # only k_m has a floor
             out[name].proven = float(floors[name][0])
             out[name].method = f"structure: {floors[name][1]} (branch-and-bound reached {sign * res.proven:.6g})"

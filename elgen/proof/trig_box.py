@@ -1,5 +1,10 @@
 """λ_max of a symmetric trigonometric-polynomial matrix over boxes, many boxes at a time.
 
+Two bounds: the second-order Taylor bound below (cheap), and, for boxes it does not settle but might, the
+exact local expansion in s = sin δ, e = 1 − cos δ (elgen.proof.trig_expand) bounded in the centre's
+eigenbasis (elgen.proof.local_eig): it keeps the cancellations between terms at every order it forms, so
+it is much tighter on larger boxes. The Taylor bound:
+
 H(z) has entries h_e(z) = Re Σ_t w_t e^{iα_t·z} (exact series of elgen.proof.trigpoly, coefficients
 rounded to doubles with their exact errors kept). On a box with centre c and half-widths r, with
 θ_t = α_t·δ and ρ_t = Σ_k |α_tk| r_k >= |θ_t|, second-order Taylor with a Lagrange remainder,
@@ -29,8 +34,13 @@ import numpy as np
 import scipy.sparse as sps
 from flint import arb, ctx, fmpq
 
+from .local_eig import Layout, lambda_max_bound
+from .trig_expand import TermExpansion, magnitudes, radii
+
 U = 2.0 ** -53
 TINY = 1e-300
+REFINE = 8.0          # a box is bounded again by the expansion when its excess is within this many slacks
+REFINE_MIN_TERMS = 2000   # below this many terms a Taylor box is cheaper to split than to bound again
 
 
 def _float_err(x: fmpq) -> tuple[float, float]:
@@ -47,7 +57,7 @@ class TrigMatrix:
     (elgen.proof.trigpoly, real functions: z_{−α} = conj z_α); ``sign``: −1 to represent −H."""
 
     def __init__(self, n: int, entries: dict, p: int, sign: int = 1, dep: list[int] | None = None,
-                 drop: float = 1e-6):
+                 drop: float = 1e-6, order: int = 4):
         self.n = n
         pairs = [(i, j) for j in range(n) for i in range(j + 1)]
         self.pairs = pairs
@@ -96,7 +106,11 @@ class TrigMatrix:
             np.add.at(self.const_rad, ent_all[gone], mags[gone])
             self.const_rad *= 1 + 2 * (len(ws) + 8) * U
         self.T = int(keep.sum())
-        self.alpha = np.array(al, dtype=np.int64).reshape(len(ws), nz)[keep]
+        alpha_all = np.array(al, dtype=np.int64).reshape(len(ws), nz)
+        self.dropped = (alpha_all[~keep], w_all[~keep], ce_all[~keep], ent_all[~keep])
+        self.order = int(order)
+        self._expansion = None
+        self.alpha = alpha_all[keep]
         self.w = w_all[keep]
         self.ce = ce_all[keep]
         self.ent = ent_all[keep]
@@ -202,10 +216,57 @@ class TrigMatrix:
         return self._sym(np.real(E * self.w) @ self.S)
 
     # -- bounds on boxes -----------------------------------------------------------------------------
-    def bound(self, lo: np.ndarray, hi: np.ndarray):
+    def bound(self, lo: np.ndarray, hi: np.ndarray, threshold: float | None = None):
         """For boxes (b x nz each): proven upper bounds of λ_max(H) (b,), split scores (b x nz), the
-        centres (b x nz) and λ_max(H(centre)) (floats, attained)."""
-        lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+        centres (b x nz) and λ_max(H(centre)) (floats, attained).
+
+        With ``threshold`` (the search's settling level), a box whose Taylor bound is above it but within
+        REFINE times its own slack (threshold − centre value) is bounded again by the local expansion
+        (elgen.proof.trig_expand, elgen.proof.local_eig) and the smaller bound kept — for series of at least
+        REFINE_MIN_TERMS terms (for smaller ones splitting a Taylor box is cheaper)."""
+        ub, score, c, lam = self._taylor(np.atleast_2d(lo), np.atleast_2d(hi))
+        if threshold is None or self.T < REFINE_MIN_TERMS:
+            return ub, score, c, lam
+        slack = threshold - lam
+        pick = np.nonzero((ub > threshold) & (slack > 0) & (ub - lam <= REFINE * slack))[0]
+        if len(pick):
+            ub2, score2, _ = self.refine(np.atleast_2d(lo)[pick], np.atleast_2d(hi)[pick])
+            better = ub2 < ub[pick]
+            ub[pick] = np.minimum(ub[pick], ub2)
+            score[pick[better]] = score2[better]
+        return ub, score, c, lam
+
+    # -- the local expansion (larger boxes) ----------------------------------------------------------
+    @property
+    def expansion(self) -> TermExpansion:
+        if self._expansion is None:
+            self._expansion = TermExpansion(self.alpha, self.w, self.ce, self.ent, self.ne, self.order)
+            self._layout = Layout(self._expansion.mons)
+        return self._expansion
+
+    def local(self, lo: np.ndarray, hi: np.ndarray):
+        """The boxes' expansions: (σ, ε, Cm (b x nm x n x n), magnitudes (b x nm), rad (b x n x n), natural-form
+        radius (b x n x n))."""
+        X = self.expansion
+        c = 0.5 * (lo + hi)
+        r = np.nextafter(np.maximum(hi - c, c - lo), np.inf)
+        sig, eps = radii(r)
+        Z = self.expi(c) * self.w
+        C = X.coefficients(Z)
+        mag = magnitudes(X.mons, sig, eps)
+        rad = X.tail(sig, eps) + X.error(mag) + self.const_rad[None, :]
+        w0, w1 = self.mom_w[0], self.mom_w[1]
+        infl = 1 + 4 * (self.T + self.nz + 16) * U
+        nat = np.minimum(2 * w0[None, :], r @ w1.T) * infl + X.errw[:, 0][None, :] + self.const_rad[None, :]
+        return sig, eps, self._sym(np.moveaxis(C, 2, 1)), mag, self._sym(rad), self._sym(nat)
+
+    def refine(self, lo: np.ndarray, hi: np.ndarray):
+        """(proven upper bounds of λ_max(H), split scores, λ_max(H(centre))) by the local expansion."""
+        sig, eps, Cm, mag, rad, nat = self.local(lo, hi)
+        return lambda_max_bound(Cm, self._layout, mag, sig, eps, rad, nat)
+
+    def _taylor(self, lo: np.ndarray, hi: np.ndarray):
+        """The second-order Taylor bounds (module docstring)."""
         b, n, nz = lo.shape[0], self.n, self.nz
         if self.T == 0 and not self.const_rad.any():            # H = 0 exactly
             return np.zeros(b), np.zeros((b, nz)), 0.5 * (lo + hi), np.zeros(b)
