@@ -210,22 +210,19 @@ def tensor_norm_batch(T: np.ndarray, starts: int = 3, iters: int = 60, seed: int
     return best, bu, bw
 
 
-def christoffel_defect(M: "ca.SX", C: "ca.SX", q: "ca.SX", dq: "ca.SX") -> float:
+def christoffel_defect(wk, Ml: list, Cl: list) -> float:
     """δ >= sup_q max_{|d| = 1} ‖C(q, d) − C_c(q, d)‖₂, C_c(q, d)_ik = Σ_j c_ijk d_j with c of M, from the exact
     difference of the two (as Laurent polynomials with rational coefficients): |ΔC_ik(q, d)| <= Σ_j a_ikj |d_j|,
     a_ikj the sum of |coefficients| of the d_j-part, so ‖ΔC‖₂ <= ‖ΔC‖_F <= (Σ_ik Σ_j a_ikj²)^½. It is 0, or of the
     size of CasADi's constant folding (about 1e-20 for the URDF arms), when C is the Christoffel form of M.
-    Raises trigpoly.NotTrig when M or C is not an exact trigonometric polynomial."""
-    import casadi as ca
+    ``wk, Ml, Cl``: the walker and the Laurent forms of vec(M), vec(C) in one context, q̇ its polynomial
+    variables (elgen.proof.trig_forms.TrigForms.mc_walk)."""
     from flint import arb, fmpq
 
     from .ball import float_up
-    from .trigpoly import _Laurent, laurent_outputs, series_of
-    p = q.numel()
-    wk, outs = laurent_outputs(ca.Function("MC", [q, dq], [ca.densify(ca.vec(M)), ca.densify(ca.vec(C))]), 0, (1,))
-    Ml, Cl = outs
+    from .trigpoly import _Laurent, series_of
+    p = wk.p
     gens = wk.gens
-    zero = wk.ctx.from_dict({})
 
     def deriv(a: _Laurent, k: int) -> _Laurent:
         """∂/∂q_k of x^{−s}(A + iB) = i x^{−s}(x_k ∂_{x_k} − s_k)(A + iB)."""
@@ -238,19 +235,19 @@ def christoffel_defect(M: "ca.SX", C: "ca.SX", q: "ca.SX", dq: "ca.SX") -> float
     total = fmpq(0)
     for k in range(p):
         for i in range(p):
-            acc = wk.const(fmpq(0))
+            C = Cl[i + p * k]
+            for P in (C.A, C.B):                            # Euler: Σ_j v_j ∂P/∂v_j = P iff P is linear in q̇
+                if not (sum((gens[p + j] * P.derivative(p + j) for j in range(p)), 0 * P) - P).is_zero():
+                    return math.inf
             for j in range(p):
+                # the q̇_j-part of C_ik (C is linear in q̇: its derivative in v_j) against c_ijk
+                Cj = _Laurent(C.A.derivative(p + j), C.B.derivative(p + j), C.shift)
                 c = wk.add(wk.add(dM[(i, j, k)], dM[(i, k, j)]), dM[(j, k, i)], -1)
-                acc = wk.add(acc, wk.mul(c, _Laurent(gens[p + j], zero, wk.zero_shift)))
-            diff = wk.add(Cl[i + p * k], wk.scale(acc, fmpq(1, 2)), -1)
-            if diff.A.is_zero() and diff.B.is_zero():
-                continue
-            a = [arb(0)] * p
-            for (_, e), (re, im) in series_of(diff, p).items():
-                j = next(n for n, x in enumerate(e) if x)
-                if sum(e) != 1:
-                    return math.inf                      # C is not linear in q̇
-                a[j] = a[j] + arb(re).abs_upper() + arb(im).abs_upper()
-            for x in a:
-                total += fmpq(*float_up(x * x).as_integer_ratio()) if x != 0 else fmpq(0)
+                diff = wk.add(Cj, wk.scale(c, fmpq(1, 2)), -1)
+                if diff.A.is_zero() and diff.B.is_zero():
+                    continue
+                a = arb(0)
+                for _, (re, im) in series_of(diff, p).items():
+                    a = a + arb(re).abs_upper() + arb(im).abs_upper()
+                total += fmpq(*float_up(a * a).as_integer_ratio())
     return float_up(arb(total).sqrt()) if total != 0 else 0.0

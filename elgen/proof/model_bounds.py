@@ -203,7 +203,7 @@ class AgentBounds:
                 self._christoffel = (None, self.trig.reason.get("k_M", "M has no exact trigonometric form"))
             else:
                 try:
-                    delta = christoffel_defect(self.M, self.C, self.model.q_sx, self.model.dq_sx)
+                    delta = christoffel_defect(*self.trig.mc_walk())
                 except NotTrig as exc:
                     delta, why = math.inf, str(exc)
                 scale = max(float(np.abs(H.w).sum()), 1.0)

@@ -41,6 +41,14 @@ class TrigForms:
                 self._cache[name] = None
         return self._cache[name]
 
+    def mc_walk(self):
+        """(walker, Laurent forms of vec(M), of vec(C)) in one context with q̇ as polynomial variables (cached)."""
+        if "_mc" not in self._cache:
+            w, outs = laurent_outputs(ca.Function("MC", [self.q, self.dq], [ca.densify(ca.vec(self.M)),
+                                                                            ca.densify(ca.vec(self.C))]), 0, (1,))
+            self._cache["_mc"] = (w, outs[0], outs[1])
+        return self._cache["_mc"]
+
     def _series(self, expr: ca.SX, inputs, poly=()):
         w, outs = laurent_outputs(ca.Function("F", inputs, [ca.densify(ca.vec(expr))]), 0, poly)
         return w, outs[0]
@@ -67,7 +75,11 @@ class TrigForms:
             for v in outs:
                 acc = w.add(acc, w.mul(v, v))
             return TrigMatrix(1, {(0, 0): series_of(acc, w.p)}, p)
-        w, outs = self._series(self.C, [self.q, self.dq], (1,))
+        w, _, outs = self.mc_walk()
+        size = sum(len(v.A) + len(v.B) for v in outs)    # >= its number of terms: checked before converting it
+        if size > 2 * MAX_TERMS_C:
+            raise NotTrig(f"C's exact series has about {size // 2} terms or more, more than {MAX_TERMS_C} for "
+                          "forming Σ_j C_jᵀC_j")
         for v in outs:                                   # C must be linear and homogeneous in q̇
             for (_, e) in series_of(v, w.p):
                 if sum(e) != 1:
