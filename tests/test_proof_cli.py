@@ -25,16 +25,23 @@ def test_prove_table_and_json(cli_in):
     assert p["budget_s"] == 20.0
     for k in ("k_m", "k_M", "k_C", "k_g"):
         b = p["bounds"][k]
-        for f in ("estimate", "attained", "proven", "gap", "boxes", "seconds", "status"):
+        for f in ("estimate", "attained", "proven", "gap", "boxes", "seconds", "status", "method", "peak_mb", "jobs"):
             assert f in b, (k, f)
         assert b["status"] == "converged" and b["gap"] <= 1e-4
     assert p["bounds"]["k_m"]["sense"] == "lower" and p["bounds"]["k_C"]["sense"] == "upper"
     r = cli_in("check", PAPER / "sim2_directed.toml", "--prove", "--budget", "20")
     assert r.code == 0
     assert "proven bounds (validated branch-and-bound" in r.out
-    for col in ("estimate", "attained", "proven", "gap", "boxes", "time [s]"):
+    for col in ("estimate", "attained", "proven", "gap", "boxes", "time [s]", "peak [MB]", "method"):
         assert col in r.out
-    assert "k_C proven" in r.out
+    assert "k_C proven" in r.out and "trigonometric form" in r.out
+
+
+def test_prove_in_two_processes(cli_in):
+    r = cli_in("check", PAPER / "sim2_directed.toml", "--prove", "--budget", "20", "--jobs", "2", "--json")
+    assert r.code == 0, r
+    b = json.loads(r.out)["proof"]["bounds"]
+    assert b["k_M"]["status"] == "converged" and b["k_M"]["jobs"] == 2 and b["k_M"]["peak_mb"] > 0
 
 
 def test_declared_bounds_against_the_enclosure(tmp_path, cli_in):
@@ -53,10 +60,17 @@ def test_declared_bounds_against_the_enclosure(tmp_path, cli_in):
 
 @pytest.mark.parametrize("args,key", [(("--prove", "--budget", "0"), "--budget"),
                                       (("--prove", "--budget", "-3"), "--budget"),
-                                      (("--budget", "5"), "--budget")])
+                                      (("--budget", "5"), "--budget"),
+                                      (("--prove", "--jobs", "0"), "--jobs"),
+                                      (("--jobs", "2"), "--jobs")])
 def test_bad_budget_exit_2(cli_in, args, key):
     r = cli_in("check", PAPER / "sim2_directed.toml", *args)
     assert r.code == 2 and key in r.err and "Traceback" not in r.err
+
+
+def test_jobs_not_a_number_exit_2():
+    r = run_cli("check", PAPER / "sim2_directed.toml", "--prove", "--jobs", "two")
+    assert r.code == 2 and "--jobs" in r.err and "Traceback" not in r.err
 
 
 def test_range_without_bounds_for_a_non_periodic_coordinate_exit_2(tmp_path):
