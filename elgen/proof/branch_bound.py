@@ -143,8 +143,9 @@ class BatchProblem(Protocol):
     def bound_batch(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """For boxes (b x nz): (proven upper bounds, split scores b x nz, points b x nz, values there).
 
-        Optional: ``uses_threshold = True`` — also given ``threshold=`` the level below which a box settles (it
-        may then spend more work on the boxes a tighter bound could settle); ``prepare()`` — called once before
+        Optional: ``uses_threshold = True`` — also given ``threshold=`` the level below which a box settles and
+        ``searched=`` the boxes bounded so far (it may then spend more work on the boxes a tighter bound could
+        settle); ``prepare()`` — called once before
         worker processes are forked (elgen.proof.pool), so that what it builds is shared."""
 
 
@@ -182,6 +183,7 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         kw = {}
         if thresholded:
             kw["threshold"] = best_val + max(rel_tol * abs(best_val), abs_tol) if math.isfinite(best_val) else None
+            kw["searched"] = n
         out = (pool.bound(los, his, **kw) if pool is not None else problem.bound_batch(los, his, **kw))
         ub, score, pts, vals = out[:4]
         i = int(np.argmax(vals))
@@ -194,6 +196,7 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         k = _split_coordinate(lo, hi, sc, full)
         return (-float(ub), counter, -1 if k is None else k, np.concatenate([lo, hi]).tobytes())
 
+    n = 0
     try:
         ub, score = visit(lo0[None], hi0[None], np.array([np.inf]))
         heap = [record(ub[0], lo0, hi0, score[0], 0)]

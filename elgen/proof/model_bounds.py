@@ -30,7 +30,7 @@ from .errors import ProofError
 from .periodic import periodic_inputs
 from .eigbasis import lambda_extreme_bound
 from .trig_forms import TrigForms, tensor_norm
-from .trig_box import REFINE_MIN_TERMS
+from .trig_box import REFINE_AFTER
 from .trigpoly import NotTrig
 
 BOUND_NAMES = ("k_m", "k_M", "k_C", "k_g")
@@ -316,10 +316,11 @@ class _TrigProblem:
         self.H, self.lo, self.hi = H, lo, hi
 
     def prepare(self):
-        self.H.expansion
+        if self.H.refines:
+            self.H.expansion
 
-    def bound_batch(self, lo, hi, threshold=None):
-        return self.H.bound(lo, hi, threshold)
+    def bound_batch(self, lo, hi, threshold=None, searched=0):
+        return self.H.bound(lo, hi, threshold, searched)
 
 
 class _ChristoffelProblem:
@@ -361,8 +362,7 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
     else:
         problem = _TrigProblem(H, bnd.lo[H.dep], bnd.hi[H.dep])
         dep, terms = list(H.dep), H.T
-        if H.T >= REFINE_MIN_TERMS:
-            method += "; boxes near the settling level bounded again by its exact local expansion in sin/cos"
+        method_refined = method + "; boxes near the settling level bounded again by its exact local expansion in sin/cos"
         value_at = lambda z: float(np.linalg.eigvalsh(H.value(z)[0])[-1])
     share = max(share - (time.perf_counter() - t0), 1e-3)      # forming the series counts against the budget
     vnames = [bnd.model.coordinates[k] for k in dep]
@@ -377,6 +377,8 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
     # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)
     tol = max(rel_tol, UNFOLDING_TOL) if name == "k_C" else rel_tol
     res = maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs)
+    if H is not None and H.refines and res.boxes > REFINE_AFTER:
+        method = method_refined
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven
     if delta:

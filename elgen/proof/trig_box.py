@@ -39,8 +39,8 @@ from .trig_expand import TermExpansion, magnitudes, radii
 
 U = 2.0 ** -53
 TINY = 1e-300
-REFINE = 8.0          # a box is bounded again by the expansion when its excess is within this many slacks
-REFINE_MIN_TERMS = 2000   # below this many terms a Taylor box is cheaper to split than to bound again
+REFINE = 3.0          # a box is bounded again by the expansion when its excess is within this many slacks
+REFINE_AFTER = 30000  # ... once this many boxes were bounded (a search that converges sooner does not need it)
 
 
 def _float_err(x: fmpq) -> tuple[float, float]:
@@ -54,10 +54,13 @@ class TrigMatrix:
     """A symmetric n x n matrix function of z (the coordinates ``dep`` of q) as float series.
 
     ``entries``: {(i, j): series} for i <= j, series {α (over all p coordinates): (re, im)} exact
-    (elgen.proof.trigpoly, real functions: z_{−α} = conj z_α); ``sign``: −1 to represent −H."""
+    (elgen.proof.trigpoly, real functions: z_{−α} = conj z_α); ``sign``: −1 to represent −H; ``order``: the
+    order K of the local expansion (elgen.proof.trig_expand); ``refine``: in a search, bound the boxes near the
+    settling level again by that expansion (``bound``; M's frequencies are at most 2 per joint, where it is
+    strongest)."""
 
     def __init__(self, n: int, entries: dict, p: int, sign: int = 1, dep: list[int] | None = None,
-                 drop: float = 1e-6, order: int = 4):
+                 drop: float = 1e-6, order: int = 4, refine: bool = False):
         self.n = n
         pairs = [(i, j) for j in range(n) for i in range(j + 1)]
         self.pairs = pairs
@@ -109,6 +112,7 @@ class TrigMatrix:
         alpha_all = np.array(al, dtype=np.int64).reshape(len(ws), nz)
         self.dropped = (alpha_all[~keep], w_all[~keep], ce_all[~keep], ent_all[~keep])
         self.order = int(order)
+        self.refines = bool(refine)
         self._expansion = None
         self.alpha = alpha_all[keep]
         self.w = w_all[keep]
@@ -216,16 +220,16 @@ class TrigMatrix:
         return self._sym(np.real(E * self.w) @ self.S)
 
     # -- bounds on boxes -----------------------------------------------------------------------------
-    def bound(self, lo: np.ndarray, hi: np.ndarray, threshold: float | None = None):
+    def bound(self, lo: np.ndarray, hi: np.ndarray, threshold: float | None = None, searched: int = 0):
         """For boxes (b x nz each): proven upper bounds of λ_max(H) (b,), split scores (b x nz), the
         centres (b x nz) and λ_max(H(centre)) (floats, attained).
 
         With ``threshold`` (the search's settling level), a box whose Taylor bound is above it but within
         REFINE times its own slack (threshold − centre value) is bounded again by the local expansion
-        (elgen.proof.trig_expand, elgen.proof.local_eig) and the smaller bound kept — for series of at least
-        REFINE_MIN_TERMS terms (for smaller ones splitting a Taylor box is cheaper)."""
+        (elgen.proof.trig_expand, elgen.proof.local_eig) and the smaller bound kept, once the search has bounded
+        ``searched`` >= REFINE_AFTER boxes (a search that converges sooner is faster with Taylor boxes alone)."""
         ub, score, c, lam = self._taylor(np.atleast_2d(lo), np.atleast_2d(hi))
-        if threshold is None or self.T < REFINE_MIN_TERMS:
+        if not self.refines or threshold is None or searched < REFINE_AFTER or self.T == 0:
             return ub, score, c, lam
         slack = threshold - lam
         pick = np.nonzero((ub > threshold) & (slack > 0) & (ub - lam <= REFINE * slack))[0]

@@ -68,7 +68,7 @@ class TrigForms:
             ent = {(i, j): ser[i + p * j] if ser[i + p * j] == ser[j + p * i] else
                    {k: (v[0] / 2, v[1] / 2) for k, v in series_add(ser[i + p * j], ser[j + p * i]).items()}
                    for j in range(p) for i in range(j + 1)}
-            return TrigMatrix(p, ent, p, sign=-1 if name == "k_m" else 1)
+            return TrigMatrix(p, ent, p, sign=-1 if name == "k_m" else 1, refine=True)
         if name == "k_g":
             w, outs = self._series(self.g, [self.q])
             acc = w.const(0)
