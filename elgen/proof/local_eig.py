@@ -5,19 +5,23 @@ e_k = 1 − cos δ_k ∈ [0, ε_k]. In the float eigenbasis V of C_0 = H(centre)
 with R_κ = Vᵀ C_κ V, and each entry of B is bounded on the box by its low-order model (orders 0, 1, 2: the
 value, s_k, e_k and s_k s_l) plus |R_κ| |mon_κ| for the higher κ and |V|ᵀ rad |V| (all entrywise, in ``Hrot``).
 
-Two bounds of λ_max(B), the smaller kept:
+The coefficients are kept as a ``LocalMatrix``: c0 + Σ_k L_k s_k + Σ_k E_k e_k + Σ_{k<l} X_kl s_k s_l + F,
+|F| <= rem entrywise; products of LocalMatrix's keep orders <= 2 exactly (s_k s_k = 2e_k − e_k²) and bound the
+rest entrywise. Two bounds of λ_max(B), the smaller kept:
 
-* compression / Collatz–Wielandt (as elgen.proof.eigbasis): Ud_i >= B_ii on the box (each diagonal's
-  model maximised per coordinate: e >= s²/2, so b e <= ½ b s² for b <= 0, and e <= s²/(2 − ε) for b > 0),
-  O_ij >= |B_ij|; then the 2 x 2 compressions and the Perron vector of the comparison matrix;
-* Schur, for the top index t of the centre: with the rest R of the indices, d >= λ_max(B_RR) on the box (the
-  first bound on the sub-block), and any τ > d, λ_max(B) <= τ as soon as B_tt + ‖B_tR‖²/(τ − d) <= τ on the
-  box (for a unit vector (x_t, x_R): the quadratic form is at most x_t² B_tt + 2|x_t| ‖B_tR‖ ‖x_R‖ + d ‖x_R‖²,
-  whose maximum over x_t² + ‖x_R‖² = 1 is below τ exactly then). With B_tR = Σ_k T_k s_k + ζ, |ζ| <= z,
-  ‖B_tR‖² <= sᵀ(T Tᵀ)s + 2 ℓ·z + ‖z‖² (ℓ_j >= |Σ_k T_kj s_k|), so the test is one quadratic maximum over the
-  box (elgen.proof.box_qp) of the diagonal's model plus sᵀ T Tᵀ s/(τ − d): the couplings' second-order
-  lift of λ_max and the diagonal's curvature are bounded together, which a bound per entry cannot do.
-  The smallest such τ is found by bisection (a τ is only kept when the test holds).
+* the comparison matrix (as elgen.proof.eigbasis): Ud_i >= B_ii on the box — each diagonal's model
+  a·s + ½ sᵀWs, through e >= s²/2 for a negative e-coefficient and e <= s²/(2 − ε) for a positive one,
+  maximised by elgen.proof.box_qp (the Lagrangian bound on the top two) — and O_ij >= |B_ij|; then the best
+  2 x 2 compression and the Collatz–Wielandt bound of its Perron vector;
+* the top pair: with S the indices of the two largest eigenvalues at the centre and R the rest,
+  d >= λ_max(B_RR) on the box (the first bound on the sub-block) and τ_0 = λ_max(centre) > d, for every unit
+  x = (x_S, x_R), 2|x_Sᵀ B_SR x_R| <= x_Sᵀ B_SR B_RS x_S/(τ − d) + (τ − d)‖x_R‖², so λ_max(B) <= τ as soon as
+  λ_max(E) <= τ for E = B_SS + B_SR B_RS/(τ_0 − d) (a LocalMatrix product; the bound is then
+  max(τ_0, max λ_max(E))). λ_max of the 2 x 2 E is max over φ of ½(E11 + E22) + ½(E11 − E22) cos φ +
+  E12 sin φ, linear in (cos φ, sin φ): each of PAIR_ARCS arcs lies in the triangle of its ends and its tangents'
+  intersection, so its maximum is at the 3 vertices, each a scalar model bounded over the box (the
+  Lagrangian refinement on the PAIR_REFINE largest). This sees the eigenvectors of the top pair turning
+  over the box, which a bound per entry pays for twice.
 
 Finally λ_max(H) <= λ_max(B)/(1 − ε) (>= 0; else /(1 + ε)), ε >= ‖VᵀV − I‖₂.
 
@@ -69,15 +73,6 @@ def _pick(R: np.ndarray, idx: np.ndarray) -> np.ndarray:
     if np.any(idx < 0):
         out = out * (idx >= 0).reshape((1, -1) + (1,) * (R.ndim - 2))
     return out
-
-
-def _one_d(a, b, sig, eps):
-    """Upper bound of a s + b e on the box coordinate: the quadratic model through e >= s²/2 (b <= 0) or
-    e <= s²/(2 − ε) (b > 0, ε <= 1); else |a|σ + bε."""
-    quad = (b > 0) & (eps <= 1.0)
-    w = np.where(b <= 0, b, np.where(quad, 2 * b / (2 - np.minimum(eps, 1.0)), 0.0))
-    v = box_qp.one_dimensional(a, w, sig)
-    return np.where((b > 0) & ~quad, np.abs(a) * sig + b * eps + _gamma(4) * (np.abs(a) * sig + b * eps), v), w
 
 
 def _compression(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
