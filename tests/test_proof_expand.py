@@ -342,7 +342,9 @@ class _Closed:
         return self.H.bound(lo, hi)
 
 
-def test_two_processes_prove_the_same_maximum():
+def test_two_processes_prove_the_same_maximum(monkeypatch):
+    import elgen.proof.branch_bound as bb
+    monkeypatch.setattr(bb, "POOL_AFTER", 0)                 # the workers from the first round
     one = maximise_batched(_Closed(), budget=20, rel_tol=1e-6, jobs=1)
     two = maximise_batched(_Closed(), budget=20, rel_tol=1e-6, jobs=2)
     for res in (one, two):
@@ -351,8 +353,11 @@ def test_two_processes_prove_the_same_maximum():
     assert two.jobs == 2
 
 
-def test_a_failing_worker_is_reported():
+def test_a_failing_worker_is_reported(monkeypatch):
     import os
+
+    import elgen.proof.branch_bound as bb
+    monkeypatch.setattr(bb, "POOL_AFTER", 0)
     parent = os.getpid()
 
     class Broken(_Closed):

@@ -150,6 +150,7 @@ class BatchProblem(Protocol):
 
 
 MAX_OPEN = 3_000_000     # open boxes held at most (about 0.3 kB each); beyond it the search ends with status 'memory'
+POOL_AFTER = 2000        # with jobs > 1 the worker processes start once this many boxes are bounded
 
 
 def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1e-4, abs_tol: float = 1e-12,
@@ -158,7 +159,8 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
                      max_open: int = MAX_OPEN) -> SearchResult:
     """``maximise`` for problems that bound many boxes in one call: each round splits the (up to)
     ``batch`` x ``jobs`` boxes with the largest bounds, so the top of the heap is still the proven bound.
-    ``jobs`` > 1 bounds each round's boxes in that many processes (elgen.proof.pool). A box is held as
+    ``jobs`` > 1 bounds each round's boxes in that many processes (elgen.proof.pool), started once POOL_AFTER
+    boxes are bounded (a search that ends sooner does not pay for them). A box is held as
     (−bound, counter, split coordinate, its corners as bytes), about 0.3 kB; a box whose bound settles below
     best + tol is dropped and only the largest such bound kept; more than ``max_open`` open boxes end the search
     (status 'memory', the bound proven so far reported)."""
@@ -168,9 +170,7 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
     lo0, hi0, full, best_val, best_pt = _start(problem, seeds)
     nz = lo0.size
     thresholded = getattr(problem, "uses_threshold", False)
-    if hasattr(problem, "prepare"):
-        problem.prepare()                         # before the workers fork, so that they share it
-    pool = BoxPool(problem, jobs) if jobs > 1 else None
+    pool = None                                   # the workers start once the search is worth them (POOL_AFTER boxes)
     peak = 0
 
     def measure():
@@ -179,7 +179,11 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         peak = max(peak, pool.rss() if pool is not None else process_rss())
 
     def visit(los, his, caps):
-        nonlocal best_val, best_pt
+        nonlocal best_val, best_pt, pool
+        if pool is None and jobs > 1 and n >= POOL_AFTER:
+            if hasattr(problem, "prepare"):
+                problem.prepare()                 # before the workers fork, so that they share it
+            pool = BoxPool(problem, jobs)
         kw = {}
         if thresholded:
             kw["threshold"] = best_val + max(rel_tol * abs(best_val), abs_tol) if math.isfinite(best_val) else None
@@ -250,6 +254,7 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
                 measure()
         measure()
     finally:
+        used_jobs = pool.jobs if pool is not None else 1
         if pool is not None:
             pool.close()
     if heap and -heap[0][0] >= pruned:
@@ -260,4 +265,4 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         proven, worst = pruned, ()
     return SearchResult(attained=float(best_val), point=np.asarray(best_pt, float), proven=float(proven), boxes=n,
                         seconds=clock() - start, status=status, worst_box=worst, peak_mb=peak / 2 ** 20,
-                        open_max=open_max, jobs=pool.jobs if pool is not None else 1)
+                        open_max=open_max, jobs=used_jobs)
