@@ -202,6 +202,7 @@ class AgentBounds:
             if H is None:
                 self._christoffel = (None, self.trig.reason.get("k_M", "M has no exact trigonometric form"))
             else:
+                why = "C is not linear and homogeneous in q̇"
                 try:
                     delta = christoffel_defect(*self.trig.mc_walk())
                 except NotTrig as exc:
