@@ -2,7 +2,7 @@ PYTHON ?= python3
 PYTEST  = $(PYTHON) -m pytest
 JOBS   ?= 2
 
-.PHONY: install test test-slow test-sanitize test-all bench paper clean
+.PHONY: install test test-slow test-sanitize test-all bench paper docs clean
 
 install:  ## install elgen and its dependencies (incl. dev extras) into the active Python environment
 	$(PYTHON) -m pip install --upgrade pip
@@ -24,9 +24,13 @@ bench:  ## speed of the compiled simulator (DESIGN.md §3): table + bench_out/be
 paper:  ## reproduce the paper: paper_report/ (report.md, report.json, figures/, runs/); about half a minute
 	$(PYTHON) -m elgen paper --out paper_report
 
+docs:  ## the documentation site (mkdocs.yml): --strict, so a broken link or reference fails the build; into site/
+	NO_MKDOCS_2_WARNING=1 $(PYTHON) -m mkdocs build --strict
+	@echo "docs: built with --strict, 0 warnings (any warning aborts the build)"
+
 test-all:
 	$(PYTEST) -q -n $(JOBS)
 
 clean:
-	rm -rf build dist *.egg-info .pytest_cache
+	rm -rf build dist *.egg-info .pytest_cache site
 	find codegen_out -mindepth 1 ! -name README.md -exec rm -rf {} +

@@ -30,6 +30,12 @@ class SymbolicModel:
 
 
 class AgentModel:
+    """One Euler-Lagrange agent M(q) q̈ + C(q, q̇) q̇ + g(q) = τ (eq. el_dynamics) as CasADi SX expressions, with
+    NumPy-facing evaluation: ``M(q)``, ``C(q, dq)``, ``g(q)``, the regressor ``Y(q, dq, x, y)`` with
+    M x + C y + g = Y Θ (property P6), ``theta``, ``forward_dynamics``. ``params`` defaults to the nominal
+    parameter values; ``params_for(i)`` gives follower i's. ``range_q``, ``range_dq`` are the operating range
+    of the bounds k_m, k_M, k_C, k_g. Built from a spec by ``spec.agent`` (expressions or a URDF)."""
+
     def __init__(self, *, name: str, coordinates: Sequence[str], param_names: Sequence[str],
                  param_table: np.ndarray, q: ca.SX, dq: ca.SX, x: ca.SX, y: ca.SX, p: ca.SX,
                  M: ca.SX, C: ca.SX, g: ca.SX, Y: ca.SX, theta: ca.SX, theta_names: Sequence[str],
@@ -110,15 +116,19 @@ class AgentModel:
         return self.param_values if params is None else np.asarray(params, dtype=float)
 
     def M(self, q, params=None) -> np.ndarray:
+        """The inertia matrix M(q) (p × p)."""
         return np.array(self.f_M(np.asarray(q, float), self._p(params)), dtype=float)
 
     def C(self, q, dq, params=None) -> np.ndarray:
+        """The Coriolis and centrifugal matrix C(q, q̇) (Christoffel symbols: Ṁ − 2C skew-symmetric, P4)."""
         return np.array(self.f_C(np.asarray(q, float), np.asarray(dq, float), self._p(params)), dtype=float)
 
     def g(self, q, params=None) -> np.ndarray:
+        """The gravity vector g(q)."""
         return np.array(self.f_g(np.asarray(q, float), self._p(params)), dtype=float).ravel()
 
     def Y(self, q, dq, x, y) -> np.ndarray:
+        """The regressor Y(q, q̇, x, y) (p × len(theta)): M(q) x + C(q, q̇) y + g(q) = Y Θ."""
         out = self.f_Y(*(np.asarray(a, float) for a in (q, dq, x, y)))
         return np.array(out, dtype=float).reshape(self.dof, self.n_theta)
 
