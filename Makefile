@@ -2,7 +2,7 @@ PYTHON ?= python3
 PYTEST  = $(PYTHON) -m pytest
 JOBS   ?= 2
 
-.PHONY: install test test-slow test-sanitize test-all bench paper docs clean
+.PHONY: install test test-slow test-sanitize test-all bench paper docs tutorial-figures clean
 
 install:  ## install elgen and its dependencies (incl. dev extras) into the active Python environment
 	$(PYTHON) -m pip install --upgrade pip
@@ -34,3 +34,6 @@ test-all:
 clean:
 	rm -rf build dist *.egg-info .pytest_cache site
 	find codegen_out -mindepth 1 ! -name README.md -exec rm -rf {} +
+
+tutorial-figures:  ## run docs/tutorial.md as the tests do and copy the figures it draws into docs/tutorial/figures/
+	$(PYTHON) tests/docs_pages.py docs/tutorial.md --figures

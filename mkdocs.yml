@@ -55,6 +55,7 @@ validation:
 
 nav:
   - Home: index.md
+  - Tutorial, your robot end to end: tutorial.md
   - Guide:
       - Every command in one tour: guide.md
       - Spec files: specs.md
