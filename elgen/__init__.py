@@ -1,6 +1,6 @@
 """elgen: event-triggered leader-follower consensus of networked Euler-Lagrange agents.
 
-Public API (see README.md)::
+Public API (docs/reference/python.md; `make docs` renders it)::
 
     spec = elgen.load_spec("specs/paper/sim2_directed.toml")
     report = elgen.check(spec)

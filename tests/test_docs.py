@@ -106,3 +106,24 @@ def test_hook_refuses_a_missing_include():
     assert text.startswith("a\n```c\n/*") and "elgen_simulate" in text
     with pytest.raises(FileNotFoundError, match="no_such.h"):
         hook.on_page_markdown("<!-- elgen:include no_such.h c -->", None, None, None)
+
+
+def test_readme_is_the_front_door():
+    import shlex
+    from pathlib import Path
+
+    from elgen.cli import build_parser
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 150
+    for target in re.findall(r"\]\(([^)#\s]+)\)", text):               # every link into the repository holds
+        if not target.startswith("http"):
+            assert (ROOT / target).exists(), target
+    blocks = re.findall(r"^```\n(.*?)^```", text, re.M | re.S)
+    lines = [ln.split("#", 1)[0].strip() for b in blocks for ln in b.splitlines()]
+    commands = [shlex.split(ln)[1:] for ln in lines if ln.startswith("elgen ")]
+    assert len(commands) >= 10
+    parser = build_parser()
+    for argv in commands:                                               # each parses as the command it shows
+        args = parser.parse_args(argv)
+        if getattr(args, "spec", None) and args.command != "verify":
+            assert Path(ROOT / args.spec).is_file(), argv
