@@ -5,7 +5,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .law import AgentLaw, make_law
+from .law import AgentLaw
+from .registry import controller_module, make_law
+
+_module = controller_module          # the name elgen.codegen.build imports
 
 
 @dataclass(frozen=True)
@@ -14,11 +17,6 @@ class RuntimeInputs:
     par: np.ndarray      # (n, npar)
     gains: np.ndarray    # (n, nk)
     q0: np.ndarray       # (p,) leader position
-
-
-def _module(kind: str):
-    from . import adaptive, constant_gain, variable_gain
-    return {"variable_gain": variable_gain, "constant_gain": constant_gain, "adaptive": adaptive}[kind]
 
 
 @dataclass(frozen=True)
@@ -73,7 +71,7 @@ def trigger_columns(spec, rows: range) -> tuple[np.ndarray, np.ndarray]:
 def runtime_inputs(spec, law) -> RuntimeInputs:
     """x(0), parameters, gains and q_0 of ``spec``; ``law``: an AgentLaw or a LawSizes (nx, npar, nk)."""
     spec.require("controller", "trigger", "initial")
-    mod = _module(spec.controller.kind)
+    mod = controller_module(spec.controller.kind)
     ini = spec.initial
     extra, eta = trigger_columns(spec, range(spec.n))
     x0 = np.hstack([ini.q, ini.dq, mod.initial_controller_state(spec), eta])
@@ -128,7 +126,7 @@ def fleet_inputs(spec, laws=None) -> FleetInputs:
     AgentLaw or LawSizes per structure, in ``spec.structures`` order)."""
     spec.require("controller", "trigger", "initial")
     laws = laws_for_spec(spec) if laws is None else tuple(laws)
-    mod = _module(spec.controller.kind)
+    mod = controller_module(spec.controller.kind)
     ini = spec.initial
     n, p = spec.n, spec.dof
     structure = np.asarray(spec.structure_of, np.int64)

@@ -155,13 +155,3 @@ def custom_context(S: Symbols, e, scalars: dict, vectors: dict | None = None) ->
 def coordinate_state_names(agent) -> list[str]:
     return list(agent.coordinates) + ["d" + c for c in agent.coordinates]
 
-
-def make_law(agent, controller: str, trigger) -> AgentLaw:
-    """The symbolic law of ``controller`` with trigger ``trigger`` for ``agent`` (an AgentModel): a family
-    name (mixed, state, time) or a TriggerRule (elgen.control.trigger; dynamic and custom rules)."""
-    from . import adaptive, constant_gain, variable_gain
-    builders = {"variable_gain": variable_gain.build, "constant_gain": constant_gain.build,
-                "adaptive": adaptive.build}
-    if controller not in builders:
-        raise ValueError(f"unknown controller {controller!r} (expected one of {', '.join(builders)})")
-    return builders[controller](agent, trigger)

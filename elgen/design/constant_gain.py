@@ -4,7 +4,7 @@ smallest certified μ, the largest certified β1, β2, and the verdict on the sp
 Two certifiers of Part 2 of the proof are searched: Corollary 2 (cor:bounded_pd_function_2, the
 appendix's sufficient conditions) and the direct criterion p > 0 on 𝒮 minus 𝒯 (elgen.design.direct);
 μ_min and each β bound come from whichever certifies more, and every certificate names its certifier.
-The reported certificates are re-evaluated with validated arithmetic (elgen.proof.chain) at gains a
+The reported certificates are re-evaluated with validated arithmetic (elgen.design.validated_chain) at gains a
 small relative safety margin inside the search's boundary, so that "holds" means proven given the
 inputs; the inputs that are estimates or declared make a certificate conditional.
 """
@@ -86,7 +86,7 @@ def unproven_inputs(inputs: DesignInputs) -> tuple:
 
 def certificate(solver: ChainSolver, gains, choices, *, margin: float = 0.0, unproven: tuple = ()) -> Certificate:
     """The chain at the gains and choices, every row decided by validated arithmetic."""
-    from ..proof.chain import validated_direct, validated_rows
+    from .validated_chain import validated_direct, validated_rows
     gains = tuple(float(x) for x in gains)
     choices = tuple(float(x) for x in choices)
     if solver.certifier == "lmi":
@@ -292,7 +292,7 @@ def design_constant_gain(spec: Spec, *, gamma: str | None = None, optimize: bool
         spec_certificate=spec_cert, model_rows=model_rows(inputs, g, balls), as_printed=printed,
         omega_scale=np.asarray(scale, float), omega_rate=np.asarray(rate, float), notes=notes,
         certifiers=by_certifier, unproven=unproven, safety_margin=SAFETY_MARGIN, data_balls=balls,
-        solvers=solvers)
+        solvers=solvers, judge=gains_verdict)
 
 
 QUANTITY_LABELS = {k: (sym, what) for k, sym, what in QUANTITIES}

@@ -162,6 +162,8 @@ class ConstantGainDesign:
     safety_margin: float = 0.0
     data_balls: dict = field(default_factory=dict)    # the chain's data as validated balls
     solvers: dict = field(default_factory=dict)       # certifier -> its solver at the selected Gamma
+    judge: object = None                              # the rule judging gains with those solvers (the solver
+    #                                                   module's gains_verdict; the result types import no solver)
 
     @property
     def standing(self) -> str:
@@ -183,8 +185,7 @@ class ConstantGainDesign:
         """The verdict on other gains with this design's Γ, data and free-choice search: the certificate
         ``elgen design`` reports for the spec's gains (``spec_certificate``) when the spec has these gains
         and otherwise the same content (the gains enter neither the data nor the choice of Γ)."""
-        from .constant_gain import gains_verdict
-        cert, _ = gains_verdict(self.solvers, (mu, beta1, beta2), default_choices=self.default_choices,
+        cert, _ = self.judge(self.solvers, (mu, beta1, beta2), default_choices=self.default_choices,
                                 optimize=self.optimized, unproven=self.unproven)
         return cert
 

@@ -9,8 +9,9 @@ ball or affine arithmetic), periodic (which coordinates enter only through sin/c
 trigpoly (exact Fourier series of SX graphs), trig_box (Taylor bounds on them, many boxes at once),
 trig_forms (the matrices of the four bounds in that form),
 branch_bound (best-first search), model_bounds (the four bounds of an agent), structure (k_m from a URDF
-chain's Lagrangian), network (Γ, Q, L22 quantities as balls), chain (the design chain in ball
-arithmetic), direct (proof of the direct criterion). See docs/proofs.md.
+chain's Lagrangian), network (Γ, Q, L22 quantities as balls), direct (proof of the direct criterion).
+The design chain in ball arithmetic is elgen.design.validated_chain: proof/ holds the validated numerics
+and imports nothing of design/. See docs/proofs.md.
 """
 from .errors import ProofError
 from .model_bounds import BOUND_NAMES, DEFAULT_BUDGET, ProvenBound, prove_bounds

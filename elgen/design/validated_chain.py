@@ -1,5 +1,6 @@
 """The gain-design certificate evaluated with validated arithmetic: every quantity and row of the
-repaired Appendix-B chain (elgen.design.chain, the same CasADi expressions) in ball arithmetic, from
+repaired Appendix-B chain (elgen.design.chain, the same CasADi expressions) in ball arithmetic (elgen.proof's
+numerics; the chain lives here, beside the design, so that proof/ imports nothing of design/), from
 data given as balls that contain the true values (network quantities from elgen.proof.network), so a
 row "holds" only when value − bound is certainly positive; and the direct criterion's row by
 elgen.proof.direct.
@@ -11,11 +12,11 @@ from functools import lru_cache
 
 from flint import arb
 
-from ..design.chain import DATA, QUANTITY_KEYS, ROWS
-from ..design.solve import chain_for
-from .ball import working_precision
-from .direct import DirectProof, prove_direct
-from .sx_arb import BallFunction
+from ..proof.ball import working_precision
+from ..proof.direct import DirectProof, prove_direct
+from ..proof.sx_arb import BallFunction
+from .chain import DATA, QUANTITY_KEYS, ROWS
+from .solve import chain_for
 
 PRECISION = 128
 
