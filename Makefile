@@ -19,7 +19,7 @@ test-slow:  ## long-running tests only
 	$(PYTEST) -q -n $(JOBS) -m slow
 
 bench:  ## speed of the compiled simulator (DESIGN.md §3): table + bench_out/bench.json; not part of make test
-	OPENBLAS_NUM_THREADS=1 $(PYTHON) -m elgen.sim.bench --out bench_out   # idle BLAS threads spin on 2 cores
+	OPENBLAS_NUM_THREADS=1 $(PYTHON) -m elgen.bench --out bench_out   # idle BLAS threads spin on 2 cores
 
 paper:  ## reproduce the paper: paper_report/ (report.md, report.json, figures/, runs/); about half a minute
 	$(PYTHON) -m elgen paper --out paper_report

@@ -6,12 +6,6 @@ import pytest
 
 from import_graph import circles, import_edges, layers, modules, unit, unplaced, up_arrows
 
-# The benchmarks still live in sim/ (one circle, and sim importing the public API above it); they move to
-# their own package elgen/bench/ in the next change, which empties these sets.
-PENDING_CIRCLES = [["elgen.sim.bench", "elgen.sim.bench_fleet"]]
-PENDING_UP = {("elgen.sim.bench", "elgen"), ("elgen.sim.bench_fleet", "elgen"), ("elgen.sim.bench_roofline", "elgen")}
-PENDING_UNITS = {"bench"}                               # named by the layers, not there yet
-
 
 @pytest.fixture(scope="module")
 def graph():
@@ -19,13 +13,13 @@ def graph():
 
 
 def test_no_import_circle(graph):
-    assert circles(graph) == PENDING_CIRCLES
+    assert circles(graph) == []
 
 
 def test_no_import_from_a_higher_layer(graph):
     rows = layers()
     assert [r.number for r in rows] == list(range(1, len(rows) + 1))
-    assert {(u.source, u.target) for u in up_arrows(graph, rows)} == PENDING_UP
+    assert up_arrows(graph, rows) == []
 
 
 def test_every_package_has_one_layer(graph):
@@ -33,7 +27,7 @@ def test_every_package_has_one_layer(graph):
     named = [u for r in rows for u in r.units]
     assert len(named) == len(set(named))
     assert unplaced(graph, rows) == []
-    assert set(named) - {unit(m) for m in graph} == PENDING_UNITS     # the page names nothing that is not there
+    assert set(named) <= {unit(m) for m in graph}          # the page names nothing that is not there
 
 
 def test_the_circles_the_issue_named_are_gone(graph):
@@ -42,6 +36,8 @@ def test_the_circles_the_issue_named_are_gone(graph):
         assert b not in graph[a]
     assert not any(t.startswith("elgen.design") for m, ts in graph.items() if m.startswith("elgen.proof")
                    for t in ts)
+    assert not any(m.startswith("elgen.bench") for ts in graph.values() for m in ts if not m.startswith("elgen.bench"))
+    assert not any(m.startswith("elgen.sim.bench") for m in graph)                # the benchmarks left sim/
 
 
 def _package(tmp_path, files: dict[str, str]):

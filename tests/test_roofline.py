@@ -1,4 +1,4 @@
-"""The bench's roofline program (elgen/sim/sim2_hand.c, Simulation 2 written by hand) is the same computation
+"""The bench's roofline program (elgen/bench/sim2_hand.c, Simulation 2 written by hand) is the same computation
 as elgen's generated path: the same events, step for step, and the same final state, bit for bit."""
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 import elgen
 from conftest import PAPER
-from elgen.sim.bench_roofline import load_hand, run_hand
+from elgen.bench.roofline import load_hand, run_hand
 
 
 def test_hand_written_sim2_gives_elgens_events_and_state(tmp_path):

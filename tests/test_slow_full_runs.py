@@ -34,7 +34,7 @@ def test_full_report_tables_equal_direct_30s_runs(tmp_path):
 
 
 def test_bench_script_runs_and_writes_its_json(tmp_path):
-    from elgen.sim.bench import main
+    from elgen.bench.suite import main
     assert main(["--out", str(tmp_path), "--quick", "--repeat", "1"]) == 0
     r = json.loads((tmp_path / "bench.json").read_text())
     assert r["numpy"]["same_events_as_c"] is True

@@ -1,4 +1,4 @@
-"""``make bench`` (python -m elgen.sim.bench): speed of the compiled simulator (DESIGN.md §3).
+"""``make bench`` (python -m elgen.bench): speed of the compiled simulator (DESIGN.md §3).
 
 Measures, in one process:
   1. Simulation 2 (30 s, rk4, h = 5e-5, 600 000 steps) with the compiled driver: wall time per run;
@@ -35,26 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from ..shipped import data_dir
+from .graphs import random_digraph_edges
 
 DATA = data_dir()                      # specs/ in a source tree, elgen/data when installed
 PAPER = DATA / "paper"
 AGENTS = DATA / "agents"
-
-
-def random_digraph_edges(rng, n: int, extra_edges: int = 2) -> list[list]:
-    """Edges [i, j, a_ij] drawn from ``rng``: follower i senses a random earlier vertex (a spanning tree rooted
-    at the leader, weight 1) and ``extra_edges`` random other followers (weights in [0.2, 1))."""
-    edges = []
-    for i in range(1, n + 1):
-        parent = int(rng.integers(0, i))
-        edges.append([i, parent, 1.0])
-        seen = {parent, i}
-        for j in rng.integers(1, n + 1, size=extra_edges):
-            j = int(j)
-            if j not in seen:
-                seen.add(j)
-                edges.append([i, j, float(rng.uniform(0.2, 1.0))])
-    return edges
 
 
 def random_digraph_spec(n: int, seed: int = 1, extra_edges: int = 2):
@@ -87,7 +72,7 @@ def best_of(fn, repeat: int) -> tuple[float, list[float]]:
 def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100, 1000, 10000),
         agent_steps: float = 4e6) -> dict:
     import elgen
-    from .reference import NumpyModel, simulate_rk4
+    from ..sim.reference import NumpyModel, simulate_rk4
     results: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
                                  "cpus": os.cpu_count()}, "elgen_version": elgen.__version__}
 
@@ -112,7 +97,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
                        "per_step_us": c_wall / steps * 1e6, "events": res.summary["events"]["total"]}
 
     # 1b. the roofline: the same run by a hand-written C program (sim2_hand.c), timed in this run
-    from .bench_roofline import measure as measure_roofline
+    from .roofline import measure as measure_roofline
     results["roofline"] = measure_roofline(repeat=max(repeat, 9))
 
     # 2. plain NumPy, same algorithm, shorter horizon
@@ -144,7 +129,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     results["dopri5"] = [dopri5_payoff(PAPER / f"{name}.toml", repeat) for name in ("sim1_undirected", "sim2_directed")]
     results["panda"] = panda_build()
     results["cli"] = cli_timings()
-    from .bench_fleet import measure as measure_fleet
+    from .fleet import measure as measure_fleet
     results["mixed_fleet"] = {str(k): v for k, v in measure_fleet(quick=len(sizes) < 4).items()}
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
@@ -337,7 +322,7 @@ def print_table(r: dict) -> None:
     print(f"command line (median of 5): elgen --help {c['help_s']:.3f} s (target <= 0.3 s), elgen simulate --help "
           f"{c['simulate_help_s']:.3f} s, elgen simulate sim2 --t-end 0.01 {c['simulate_s']:.3f} s with its plots "
           f"(target <= 1.0 s), {c['simulate_no_plots_s']:.3f} s without")
-    from .bench_fleet import table as fleet_table
+    from .fleet import table as fleet_table
     mf = {(int(k) if k.isdigit() else k): v for k, v in r["mixed_fleet"].items()}
     print("\n" + "\n".join(fleet_table(mf)))
     t = r["targets"]
@@ -346,7 +331,7 @@ def print_table(r: dict) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m elgen.sim.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m elgen.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="bench_out", help="folder for bench.json (default bench_out)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="smaller sizes (a smoke run)")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..shipped import data_dir
+from .graphs import random_digraph_edges
 
 AGENTS = data_dir() / "agents"
 
@@ -19,7 +20,6 @@ AGENTS = data_dir() / "agents"
 def fleet_spec(n: int, kind: str, seed: int = 1):
     """``kind``: "two_link", "rp_arm" or "mixed" (first half two-link, second half RP arms)."""
     import elgen
-    from .bench import random_digraph_edges
     rng = np.random.default_rng(seed)
     edges = random_digraph_edges(rng, n)
     two = {"file": str(AGENTS / "two_link.toml"), "parameters": {"g0": 0.0}}

@@ -1,0 +1,4 @@
+"""``python -m elgen.bench``: the benchmark table (elgen.bench.suite)."""
+from .suite import main
+
+raise SystemExit(main())
