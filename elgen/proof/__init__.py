@@ -11,8 +11,9 @@ trig_forms (the matrices of the four bounds in that form), trig_expand (their ex
 centre in sin/cos of the offsets), local_eig and box_qp (λ_max of such an expansion over the box),
 christoffel (k_C from the Christoffel tensor of M's form), pool (worker processes, memory),
 branch_bound (best-first search), model_bounds (the four bounds of an agent), structure (k_m from a URDF
-chain's Lagrangian), network (Γ, Q, L22 quantities as balls), chain (the design chain in ball
-arithmetic), direct (proof of the direct criterion). See docs/proofs.md.
+chain's Lagrangian), network (Γ, Q, L22 quantities as balls), direct (proof of the direct criterion).
+The design chain in ball arithmetic is elgen.design.validated_chain: proof/ holds the validated numerics
+and imports nothing of design/. See docs/proofs.md.
 """
 from .errors import ProofError
 from .model_bounds import BOUND_NAMES, DEFAULT_BUDGET, ProvenBound, prove_bounds
