@@ -77,7 +77,7 @@ def test_partial_groups_sums_in_the_closed_loop_and_time_values(method):
     """13 followers (groups of 8 + 5, or 4 + 4 + 4 + 1 padded lanes), the adaptive loop (its closed loop reads
     the neighbour sums at every stage), and the dynamic trigger with per-follower ω (time-only values in the
     closed loop, shared in part)."""
-    from elgen.sim.bench_fleet import fleet_spec
+    from elgen.bench.fleet import fleet_spec
     spec = fleet_spec(13, "two_link").with_overrides({
         "controller": {"kind": "adaptive", "alpha": 2.0, "K": 1.0, "Lambda": 100.0, "theta_hat0": 0.0},
         "trigger": {"kind": "dynamic", "gamma": 0.6, "lambda": 1.0, "theta": 4.0,
@@ -281,7 +281,7 @@ def test_vector_math_runs_are_close_and_the_same_for_every_width_and_thread_coun
     """Not bit-identical to the scalar path (sin and cos within an ulp of it), so said in the summary; the same run
     with 4 or 8 lanes and any number of threads."""
     monkeypatch.setenv("ELGEN_THREADS_MIN_AGENTS", "1")
-    from elgen.sim.bench_fleet import fleet_spec
+    from elgen.bench.fleet import fleet_spec
     spec = fleet_spec(20, "two_link").with_overrides({"simulation.output_step": 0.01})
     b = elgen.codegen(spec)
     ref = elgen.simulate(spec, build=b, t_end=0.4, simd="off")

@@ -47,7 +47,7 @@ def test_threads_give_the_one_thread_run_bit_for_bit(name, method, t_end, every_
 def test_fleet_with_partial_groups_and_sums_in_the_closed_loop(method, every_size):
     """21 followers (SIMD groups of 8, 8, 5 or 4 x 5 + 1 split over the threads), the adaptive loop (its threads
     meet between the stages), constant gain (they do not)."""
-    from elgen.sim.bench_fleet import fleet_spec
+    from elgen.bench.fleet import fleet_spec
     spec = fleet_spec(21, "two_link").with_overrides({"simulation.output_step": 0.01})
     _compare(spec, method, 0.15 if method == "rk4" else 0.25)
     if method == "rk4":                  # (dopri5 with threads meeting between stages: Simulation 3 above)

@@ -15,7 +15,7 @@ Measures, in one process:
   8. the command line: `elgen --help` and `elgen simulate sim2_directed.toml --t-end 0.01` (default
      plots, warm cache), median of 5 fresh processes;
   9. five UR5e with MuJoCo as the plant: elgen cosim's C loop against MuJoCo's own stepping of plant.xml with
-     τ held (bench_mujoco.py), and the Python loop.
+     τ held (bench/mujoco.py), and the Python loop.
 Prints a table and writes JSON. Targets: (1) well under 1 s, (2) >= 100x, (3) flat within 1.5x from
 n = 100 to n = 10 000, (4) cached well under 1 s, cold a few seconds,
 (6) dopri5 at >= 10x fewer RHS evaluations for an equal or smaller event-time error, (7) <= 5 s,
@@ -134,7 +134,7 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     from .fleet import measure as measure_fleet
     results["mixed_fleet"] = {str(k): v for k, v in measure_fleet(quick=len(sizes) < 4).items()}
     results["mujoco"] = mujoco_line(quick=len(sizes) < 4)
-    from .bench_threads import measure as measure_threads
+    from .threads import measure as measure_threads
     results["simd_threads"] = measure_threads(quick=len(sizes) < 4, repeat=repeat)
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
@@ -166,13 +166,13 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
 
 
 def mujoco_line(quick: bool = False) -> dict:
-    """Five UR5e in MuJoCo: elgen's C loop and Python loop against MuJoCo's own stepping (bench_mujoco.py)."""
+    """Five UR5e in MuJoCo: elgen's C loop and Python loop against MuJoCo's own stepping (bench/mujoco.py)."""
     try:
         import mujoco  # noqa: F401
     except ImportError:
         return {"skipped": "the mujoco package is not installed"}
     from ..cosim.mujoco_loop import LoopUnavailable
-    from .bench_mujoco import measure
+    from .mujoco import measure
     try:
         return measure(t_end=0.5 if quick else 3.0)
     except LoopUnavailable as exc:
@@ -355,9 +355,9 @@ def print_table(r: dict) -> None:
     from .fleet import table as fleet_table
     mf = {(int(k) if k.isdigit() else k): v for k, v in r["mixed_fleet"].items()}
     print("\n" + "\n".join(fleet_table(mf)))
-    from .bench_threads import table as threads_table
+    from .threads import table as threads_table
     print("\n" + "\n".join(threads_table(r["simd_threads"])))
-    from .bench_mujoco import line as mujoco_text
+    from .mujoco import line as mujoco_text
     mj = r["mujoco"]
     print("\n" + (mujoco_text(mj) if "skipped" not in mj else f"MuJoCo plant: skipped ({mj['skipped']})"))
     t = r["targets"]

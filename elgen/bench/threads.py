@@ -1,4 +1,4 @@
-"""The SIMD and threads lines of ``make bench``: two-link fleets (elgen.sim.bench_fleet.fleet_spec: a random digraph,
+"""The SIMD and threads lines of ``make bench``: two-link fleets (elgen.bench.fleet.fleet_spec: a random digraph,
 constant gain, mixed trigger, rk4 at h = 5e-5), nanoseconds per agent-step of the scalar fast path (one follower at
 a time: the path before the SIMD form), the SIMD form on one thread and on two, all in the same run (best of
 ``repeat``, interleaved), with their runs compared bit for bit; and the crossover of two threads: the smallest
@@ -29,7 +29,7 @@ def _forced(fn):
 
 def fleet_row(n: int, steps: int, repeat: int = 3) -> dict:
     import elgen
-    from .bench_fleet import fleet_spec
+    from .fleet import fleet_spec
     spec = fleet_spec(n, "two_link")
     b = elgen.codegen(spec)
     T = steps * spec.simulation.step
@@ -58,7 +58,7 @@ def crossover(sizes=(100, 200, 400, 800, 1600, 3200), agent_steps: float = 1.5e6
     """ns per agent-step of one and two threads (forced) per fleet size; the smallest size from which two threads
     stay faster."""
     import elgen
-    from .bench_fleet import fleet_spec
+    from .fleet import fleet_spec
     rows = []
     for n in sizes:
         spec = fleet_spec(n, "two_link")
