@@ -58,7 +58,7 @@ CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_dri
               "elgen_driver_threads_dopri5.c", "elgen_controller.h",
               "elgen_controller.c",
               "elgen_simd.h", "elgen_simd_math.h", "elgen_simd_stages.c")
-ABI_VERSION = 8
+ABI_VERSION = 9
 CACHE_FORMAT = 2          # 2: build.json holds checksums (older entries get new folders; `elgen cache clear`)
 _LOADED: dict[str, ctypes.CDLL] = {}
 

@@ -38,7 +38,9 @@ class Problem(ctypes.Structure):
                 ("zeno_min_interval", c_dbl), ("max_steps", c_int), ("max_events", c_int),
                 ("structure", P_int), ("trigger_period", c_dbl), ("delay_min", c_dbl), ("delay_max", c_dbl),
                 ("loss", c_dbl), ("seed", ctypes.c_ulonglong), ("retry", c_dbl),
-                ("tau_max", P_dbl), ("saturate", c_int)]
+                ("tau_max", P_dbl), ("saturate", c_int),
+                ("sense", c_int), ("sense_period", c_dbl), ("sense_sd", P_dbl), ("sense_quantum", P_dbl),
+                ("sense_difference", c_int), ("sense_seed", ctypes.c_ulonglong)]
 
 
 class Result(ctypes.Structure):
@@ -50,7 +52,7 @@ class Result(ctypes.Structure):
                 ("status_agent", c_int), ("status_time", c_dbl), ("progress_t", c_dbl), ("stop", c_int),
                 ("message", ctypes.c_char * 256),
                 ("peak_tau", P_dbl), ("peak_demand", P_dbl), ("saturated_time", P_dbl),
-                ("ev_saturated", ctypes.POINTER(ctypes.c_char))]
+                ("ev_saturated", ctypes.POINTER(ctypes.c_char)), ("ev_sample", P_dbl)]
 
 
 class Exec(ctypes.Structure):
@@ -88,6 +90,8 @@ class Settings:
     seed: int = 0
     retry: float = 0.0                 # dopri5 with loss: a lost update is re-sent after retry (default h)
     saturate: bool = False             # clamp the held inputs to +-tau_max (needs tau_max, (n, p))
+    sensing: object = None             # elgen.spec.schema.SensingSpec when active (noise, quantisation), else None
+    sense_period: float = 0.0          # the sensing period (rk4: a multiple of h)
 
     @property
     def link(self) -> bool:
@@ -126,6 +130,7 @@ class RawRun:
     peak_demand: np.ndarray | None = None    # (n, p) ... as asked for, before saturation
     saturated_time: np.ndarray | None = None  # (n) time each follower's input was saturated
     ev_saturated: np.ndarray | None = None   # (E,) bool: the event's hold was clamped
+    ev_sample: np.ndarray | None = None      # (E, 2p) q, dq each event's hold sampled (under sensing: measured)
 
 
 def _ptr(a: np.ndarray, kind):
@@ -181,6 +186,14 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
     tau_final, mem_final = np.empty((n, p)), np.empty((n, max(nm, 1)))
     peak_tau, peak_demand, sat_time = np.zeros((n, p)), np.zeros((n, p)), np.zeros(n)
     ev_sat = np.zeros(s.max_events, dtype=np.uint8) if s.saturate else None
+    ev_sample = np.empty((s.max_events, 2 * p)) if s.sensing is not None else None
+    sense = {}
+    if s.sensing is not None:
+        sd = np.ascontiguousarray(np.concatenate([s.sensing.noise_q_vec(p), s.sensing.noise_dq_vec(p)]), float)
+        qt = np.ascontiguousarray(np.concatenate([s.sensing.quantum_q_vec(p), s.sensing.quantum_dq_vec(p)]), float)
+        sense = dict(sense=1, sense_period=s.sense_period, sense_sd=_ptr(sd, P_dbl), sense_quantum=_ptr(qt, P_dbl),
+                     sense_difference=int(s.sensing.velocity == "difference"),
+                     sense_seed=int(s.sensing.seed) & 0xFFFFFFFFFFFFFFFF)
     tmax = None
     if s.saturate:
         tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tau_max, float), (n, p)))
@@ -197,14 +210,15 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                  zeno_events=s.zeno_events, zeno_min_interval=s.zeno_min_interval, max_steps=s.max_steps,
                  max_events=s.max_events, trigger_period=s.trigger_period, delay_min=s.delay_min,
                  delay_max=s.delay_max, loss=s.loss, seed=int(s.seed) & 0xFFFFFFFFFFFFFFFF, retry=s.retry,
-                 tau_max=_ptr(tmax, P_dbl) if tmax is not None else None, saturate=int(bool(s.saturate)))
+                 tau_max=_ptr(tmax, P_dbl) if tmax is not None else None, saturate=int(bool(s.saturate)), **sense)
     res = Result(t=_ptr(t_buf, P_dbl), x=_ptr(x_buf, P_dbl), tau=_ptr(tau_buf, P_dbl), mem=_ptr(mem_buf, P_dbl),
                  ev_agent=_ptr(ev_agent, P_int), ev_time=_ptr(ev_time, P_dbl), ev_step=_ptr(ev_step, P_int),
                  ev_delivery=_ptr(ev_delivery, P_dbl) if ev_delivery is not None else None,
                  x_final=_ptr(x_final, P_dbl), tau_final=_ptr(tau_final, P_dbl), mem_final=_ptr(mem_final, P_dbl),
                  peak_tau=_ptr(peak_tau, P_dbl), peak_demand=_ptr(peak_demand, P_dbl),
                  saturated_time=_ptr(sat_time, P_dbl),
-                 ev_saturated=ev_sat.ctypes.data_as(ctypes.POINTER(ctypes.c_char)) if ev_sat is not None else None)
+                 ev_saturated=ev_sat.ctypes.data_as(ctypes.POINTER(ctypes.c_char)) if ev_sat is not None else None,
+                 ev_sample=_ptr(ev_sample, P_dbl) if ev_sample is not None else None)
     ex = Exec(simd=int(simd), threads=int(threads), min_agents=int(min_agents), math=int(math))
     fn = lib.elgen_simulate_ex
     fn.argtypes = [ctypes.POINTER(Problem), ctypes.POINTER(Result), ctypes.POINTER(Exec)]
@@ -252,5 +266,6 @@ def run(lib: ctypes.CDLL, sizes: dict, csr, q0, x0, par, gains, s: Settings,
                   wall_time_s=wall, fast_path=bool(res.fast_path), peak_tau=peak_tau, peak_demand=peak_demand,
                   saturated_time=sat_time if s.saturate else None,
                   ev_saturated=ev_sat[:E].astype(bool) if ev_sat is not None else None, simd_lanes=int(ex.simd_lanes),
+                  ev_sample=ev_sample[:E].copy() if ev_sample is not None else None,
                   simd_isa=ex.simd_isa.decode(), threads=int(ex.threads_used), exec_note=ex.note.decode(errors="replace"),
                   vector_math=bool(ex.math_used))

@@ -5,7 +5,8 @@ Run folder (written atomically: a temporary folder renamed into place)::
     summary.json      the summary (DESIGN.md §2 schema, plus a few extra keys)
     trajectory.npz    sampled trajectories and everything needed to recompute from them (keys below)
     events.csv        agent,time,step[,group] — every event in time order, t = 0 included (agent 1-based;
-                      the follower's group when the spec has [[followers]] groups)
+                      the follower's group when the spec has [[followers]] groups); with [sensing] also
+                      the q and dq the event's hold sampled (measured: columns meas_q1.., meas_dq1..)
     spec.json         the merged spec data (agent inlined, overrides applied): SimResult.spec() rebuilds it
     plant.xml         elgen cosim --plant mujoco: the MuJoCo model (MJCF) that ran
     *.png             overview (the paper's layout for small networks, the network-level picture for large
@@ -15,7 +16,8 @@ trajectory.npz keys: t (N,), x (N,n,nx), q (N,n,p), dq (N,n,p), controller_state
 held input, memory (N,n,nm) event memory (both in force at t, after events at t), mu (N,n) or
 theta_hat (N,n,r) when the controller has them, q0 (p,), par (n,npar), gains (n,nk), indptr /
 indices / weights (CSR adjacency over n+1 vertices), events_agent (E,) 1-based, events_time (E,),
-events_step (E,) in time order, events_delivery (E,) with a [network.link] (NaN: lost), event_offsets (n+1,) and event_times (E,) grouped by agent
+events_step (E,) in time order, events_delivery (E,) with a [network.link] (NaN: lost), events_sample (E, 2p)
+with [sensing] (the measured q, dq each event sampled), event_offsets (n+1,) and event_times (E,) grouped by agent
 (agent i's times are event_times[event_offsets[i-1]:event_offsets[i]]), x_final, tau_final,
 memory_final, and the layout names (state_names, memory_names, gain_names, ...).
 """
@@ -61,6 +63,7 @@ class SimResult:
     events_delivery: np.ndarray | None = None   # with a [network.link]: when each event's update took effect
                                                 # (NaN: lost); None without a link
     events_saturated: np.ndarray | None = None  # with [simulation] saturate: the event's hold was clamped
+    events_sample: np.ndarray | None = None     # with [sensing]: (E, 2p) the measured q, dq each event sampled
     extra_files: dict | None = field(default=None, repr=False)   # {file name: text} saved beside the others
                                                                  # (elgen cosim: the MuJoCo model, plant.xml)
 
@@ -259,6 +262,8 @@ class SimResult:
             out["events_delivery"] = self.events_delivery
         if self.events_saturated is not None:
             out["events_saturated"] = self.events_saturated
+        if self.events_sample is not None:
+            out["events_sample"] = self.events_sample
         if self.mu is not None:
             out["mu"] = self.mu
         if self.theta_hat is not None:
@@ -289,11 +294,14 @@ class SimResult:
             groups = self.layout.get("groups")
             dl = self.events_delivery
             sat = self.events_saturated
+            smp = self.events_sample
+            coords = list(self.layout.get("coordinates") or [f"q{c + 1}" for c in range(self.dof)])
             with open(tmp / "events.csv", "w", newline="") as fh:
                 out = csv.writer(fh, lineterminator="\n")
                 out.writerow(["agent", "time", "step"] + (["group"] if groups else [])
                              + (["delivered_at", "lost"] if dl is not None else [])
-                             + (["saturated"] if sat is not None else []))
+                             + (["saturated"] if sat is not None else [])
+                             + ([f"meas_{c}" for c in coords] + [f"meas_d{c}" for c in coords] if smp is not None else []))
                 for k, (a, t, s) in enumerate(zip(self.events_agent, self.events_time, self.events_step)):
                     row = [int(a) + 1, repr(float(t)), int(s)] + ([groups[int(a)]] if groups else [])
                     if dl is not None:
@@ -301,6 +309,8 @@ class SimResult:
                         row += ["" if lost else repr(float(dl[k])), int(lost)]
                     if sat is not None:
                         row.append(int(bool(sat[k])))
+                    if smp is not None:
+                        row += [repr(float(v)) for v in smp[k]]
                     out.writerow(row)
             meta = {"layout": self.layout, "spec_data": self.spec_data, "agent_dir": self.agent_dir}
             (tmp / "spec.json").write_text(json.dumps(jsonable(meta), indent=1) + "\n")
@@ -352,7 +362,7 @@ class SimResult:
                    csr=(d["indptr"], d["indices"], d["weights"]), x_final=d["x_final"], tau_final=d["tau_final"],
                    memory_final=d["memory_final"], summary=summary, spec_data=meta.get("spec_data"),
                    agent_dir=meta.get("agent_dir"), folder=folder.resolve(), events_delivery=d.get("events_delivery"),
-                   events_saturated=d.get("events_saturated"))
+                   events_saturated=d.get("events_saturated"), events_sample=d.get("events_sample"))
 
     def __repr__(self) -> str:
         s = self.summary

@@ -52,7 +52,10 @@ def settings_for(spec, law, method: str | None = None, t_end: float | None = Non
             raise SpecError(f"the trigger period {period:g} must be a multiple of the rk4 step h = {h:g} "
                             f"(it is {m:.6g} steps)", file=spec.path, key="trigger.period")
     link = spec.link
-    return Settings(method=method, t_end=t_end, h=h, rtol=sim.rtol, atol=sim.atol, out_dt=dt,
+    sensing, sense_period = sensing_for(spec, method, h, period)
+    if sensing is not None and method == "dopri5":
+        period = sense_period              # dopri5: the triggers are evaluated at the sensing instants
+    return Settings(sensing=sensing, sense_period=sense_period, method=method, t_end=t_end, h=h, rtol=sim.rtol, atol=sim.atol, out_dt=dt,
                     trigger_period=period, delay_min=link.delay_min if link else 0.0,
                     delay_max=link.delay_max if link else 0.0, loss=link.loss if link else 0.0,
                     seed=link.seed if link else 0,
@@ -63,6 +66,30 @@ def settings_for(spec, law, method: str | None = None, t_end: float | None = Non
                     zeno_window=sim.zeno_window, zeno_events=sim.zeno_events,
                     zeno_min_interval=sim.zeno_min_interval, max_steps=max_steps,
                     max_events=max(sim.max_events, spec.n + 1), saturate=bool(sim.saturate))
+
+
+def sensing_for(spec, method: str, h: float, trigger_period: float):
+    """(SensingSpec, period) of an active [sensing] table, else (None, 0.0). rk4: the period defaults to h and
+    must be a multiple of it; dopri5: the period is required, and a trigger period must equal it."""
+    se = getattr(spec, "sensing", None)
+    if se is None or not se.active:
+        return None, 0.0
+    key = "sensing.period"
+    if method == "rk4":
+        T = se.period if se.period is not None else h
+        m = T / h
+        if abs(m - round(m)) > 1e-9 * max(1.0, m) or round(m) < 1:
+            raise SpecError(f"the sensing period {T:g} must be a multiple of the rk4 step h = {h:g} "
+                            f"(it is {m:.6g} steps)", file=spec.path, key=key)
+        return se, round(m) * h
+    if se.period is None:
+        raise SpecError("is required with noise, quantisation or difference velocities under dopri5 (the "
+                        "measurements are drawn every period)", file=spec.path, key=key)
+    if trigger_period and abs(trigger_period - se.period) > 1e-12 * se.period:
+        raise SpecError(f"dopri5 with sensing evaluates the triggers at the sensing instants: trigger.period "
+                        f"{trigger_period:g} must equal sensing.period {se.period:g} (or be left out)",
+                        file=spec.path, key="trigger.period")
+    return se, float(se.period)
 
 
 def peak_input(peak_tau) -> dict:
@@ -192,6 +219,9 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         summary["network_scale"] = spec.network.scale
     if s.trigger_period:
         summary["trigger_period"] = s.trigger_period
+    if s.sensing is not None:
+        summary["sensing"] = s.sensing.to_json(s.sense_period)
+        summary["sensing"]["instants"] = int(np.floor(s.t_end / s.sense_period + 1e-9)) + 1
     if s.link:
         lost = int(raw.n_lost)
         summary["link"] = {"delay": [s.delay_min, s.delay_max], "loss": s.loss, "seed": int(s.seed),
@@ -204,7 +234,7 @@ def simulate(spec, method: str | None = None, t_end: float | None = None, *,
         summary["groups"] = [{"group": g.index, "name": g.name, "followers": [g.first + 1, g.first + g.count],
                               "structure": int(spec.structure_of[g.first])} for g in spec.groups]
     return SimResult(layout=layout, t=raw.t, x=raw.x, tau=raw.tau, memory=raw.mem, events_agent=raw.ev_agent,
-                     events_delivery=raw.ev_delivery, events_saturated=raw.ev_saturated,
+                     events_delivery=raw.ev_delivery, events_saturated=raw.ev_saturated, events_sample=raw.ev_sample,
                      events_time=raw.ev_time, events_step=raw.ev_step, q0=ri.q0, par=ri.par, gains=ri.gains,
                      csr=spec.network.csr(), x_final=raw.x_final, tau_final=raw.tau_final,
                      memory_final=raw.mem_final, summary=summary, spec_data=spec.data,

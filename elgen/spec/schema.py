@@ -13,7 +13,7 @@ from ..errors import ExpressionError
 from ..network import GraphError, Network
 from . import expr
 from .loader import Sources
-from .table import Table, check_matrix, check_vector
+from .table import check_number, Table, check_matrix, check_vector
 
 CONTROLLERS = ("variable_gain", "constant_gain", "adaptive")
 TRIGGERS = ("mixed", "state", "time")
@@ -524,6 +524,97 @@ def parse_simulation(t: Table | None) -> SimulationSpec:
     if out.method == "rk4" and out.step > out.t_end:
         raise t.error("step", f"step {out.step:g} is longer than t_end {out.t_end:g}")
     t.finish()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# sensing: what the controllers and triggers measure (docs/simulation.md, "Real sensors")
+VELOCITY_SOURCES = ("measured", "difference")
+
+
+@dataclass(frozen=True)
+class SensingSpec:
+    """[sensing]: Gaussian noise (standard deviations) and quantisation steps of the measured q and dq, per
+    coordinate; ``velocity = "difference"``: dq from the backward difference of the measured q over ``period``."""
+
+    noise_q: np.ndarray                   # (p,) >= 0
+    noise_dq: np.ndarray                  # (p,) >= 0
+    quantum_q: np.ndarray                 # (p,) > 0 where given, 0: none
+    quantum_dq: np.ndarray                # (p,)
+    velocity: str = "measured"
+    seed: int = 0
+    period: float | None = None           # None: rk4 the step h (dopri5 needs it when active)
+
+    @property
+    def active(self) -> bool:
+        """Anything to measure: noise, quantisation or difference velocities (else the exact run, bit for bit)."""
+        return bool(self.noise_q.any() or self.noise_dq.any() or self.quantum_q.any() or self.quantum_dq.any()
+                    or self.velocity == "difference")
+
+    def noise_q_vec(self, p: int) -> np.ndarray:
+        return np.broadcast_to(self.noise_q, (p,)).astype(float)
+
+    def noise_dq_vec(self, p: int) -> np.ndarray:
+        return np.broadcast_to(self.noise_dq, (p,)).astype(float)
+
+    def quantum_q_vec(self, p: int) -> np.ndarray:
+        return np.broadcast_to(self.quantum_q, (p,)).astype(float)
+
+    def quantum_dq_vec(self, p: int) -> np.ndarray:
+        return np.broadcast_to(self.quantum_dq, (p,)).astype(float)
+
+    def to_json(self, period: float | None = None) -> dict:
+        def v(a):
+            a = np.asarray(a, float)
+            return float(a[0]) if np.ptp(a) == 0 else a.tolist()
+        return {"noise_q": v(self.noise_q), "noise_dq": v(self.noise_dq), "quantum_q": v(self.quantum_q),
+                "quantum_dq": v(self.quantum_dq), "velocity": self.velocity, "seed": int(self.seed),
+                "period": period if period is not None else self.period, "leader_sensed": True}
+
+
+def parse_sensing(t: Table | None, p: int, method: str) -> SensingSpec | None:
+    if t is None:
+        return None
+
+    def per_coordinate(name: str, what: str, positive: bool) -> np.ndarray:
+        if not t.has(name):
+            return np.zeros(p)
+        raw = t.raw(name)
+        if isinstance(raw, list):
+            if len(raw) != p:
+                raise t.error(name, f"expected a number or a list of {p} numbers (one per coordinate), "
+                                    f"got a list of {len(raw)}")
+            vals = [(f"{t.path(name)}[{i}]", v) for i, v in enumerate(raw)]
+        else:
+            vals = [(t.path(name), raw)]
+        out = []
+        for key, v in vals:
+            x = check_number(v, key, t.sources)
+            if positive and not x > 0:
+                raise t.sources.error(key, f"{t.path(name)} must be > 0 (a {what}), got {x:g}")
+            if not positive and x < 0:
+                raise t.sources.error(key, f"{t.path(name)} must be >= 0 (a {what}), got {x:g}")
+            out.append(x)
+        return np.broadcast_to(np.array(out, float), (p,)).copy()
+
+    noise_q = per_coordinate("noise_q", "standard deviation", False)
+    noise_dq = per_coordinate("noise_dq", "standard deviation", False)
+    quantum_q = per_coordinate("quantum_q", "quantisation step", True)
+    quantum_dq = per_coordinate("quantum_dq", "quantisation step", True)
+    velocity = t.string("velocity", "measured", choices=VELOCITY_SOURCES)
+    seed = t.integer("seed", 0, minimum=0)
+    period = t.number("period", None, positive=True)
+    if velocity == "difference":
+        for name, arr in (("noise_dq", noise_dq), ("quantum_dq", quantum_dq)):
+            if arr.any():
+                raise t.error(name, f"has no effect with velocity = \"difference\" (dq is the difference of the "
+                                    f"measured q): remove it or use velocity = \"measured\"")
+    t.finish()
+    out = SensingSpec(noise_q=noise_q, noise_dq=noise_dq, quantum_q=quantum_q, quantum_dq=quantum_dq,
+                      velocity=velocity, seed=int(seed), period=period)
+    if out.active and method == "dopri5" and period is None:
+        raise t.error("period", "is required with noise, quantisation or difference velocities under dopri5 "
+                                "(the measurements are drawn every period)")
     return out
 
 

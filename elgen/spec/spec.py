@@ -16,8 +16,8 @@ from ..network import Network
 from .groups import FollowerGroup, parse_groups, resolve_group_includes, structure_key
 from .loader import Sources, apply_overrides, normalise_overrides, read_toml, resolve_agent_include
 from .schema import (AgentSpec, ControllerSpec, DesignOptions, InitialSpec, SimulationSpec, TriggerSpec, parse_agent,
-                     parse_controller, parse_design, parse_initial, parse_link, parse_network, parse_simulation,
-                     parse_trigger, spd_blocks)
+                     parse_controller, parse_design, parse_initial, parse_link, parse_network, parse_sensing,
+                     parse_simulation, parse_trigger, spd_blocks)
 from .table import Table, check_matrix, check_vector
 from .urdf_agent import UrdfAgentSpec, is_urdf_agent, parse_urdf_agent
 
@@ -25,7 +25,7 @@ _MODEL_CACHE: dict = {}
 _MODEL_CACHE_SIZE = 16
 
 TOP_LEVEL = ("name", "description", "agent", "followers", "network", "controller", "trigger", "initial", "simulation",
-             "design")
+             "design", "sensing")
 
 
 class Spec:
@@ -73,6 +73,7 @@ class Spec:
         self.initial: InitialSpec | None = parse_initial(it, n, p) if it is not None else None
         self.simulation: SimulationSpec = parse_simulation(top.sub("simulation"))
         self.design_options: DesignOptions = parse_design(top.sub("design"), p)
+        self.sensing = parse_sensing(top.sub("sensing"), p, self.simulation.method)
         top.finish()
         if self.simulation.saturate and self.tau_max is None:
             missing = next(g for g in self.groups if g.agent_spec.tau_max is None)

@@ -46,7 +46,7 @@ typedef struct {
   elgen_work_fn rhs_work, hold_work, trigger_work, ctrl_rate_work;
 } elgen_structure;
 
-#define ELGEN_ABI_VERSION 8
+#define ELGEN_ABI_VERSION 9
 
 /* methods */
 #define ELGEN_RK4 0
@@ -117,6 +117,21 @@ typedef struct {
      tau_max NULL): none, the arithmetic of earlier ABI versions */
   const double* tau_max;     /* (n, p) */
   elgen_int saturate;
+  /* sensing (ABI 9; sense = 0, e.g. memset: exact measurements, the arithmetic of ABI 8). sense = 1: the
+     controllers and triggers see measured q, dq of every follower and of the leader, the plant integrates the
+     true state. At each sensing instant t = k sense_period (rk4: a multiple of h; dopri5: the triggers are
+     evaluated at these instants only, so trigger_period must equal sense_period) a new measurement is drawn,
+     y = round_quantum(x + sd * N(0, 1)), and held until the next one; sense_difference = 1: dq is the backward
+     difference of the measured q over sense_period (at t = 0 the initial dq). The held input, the triggers and
+     the controller states' rates (mu, theta_hat, eta) use the held measurement (the neighbour sums too).
+     N(0, 1): Box-Muller on a counter-based hash of (sense_seed, k, agent, coordinate); the leader is agent 0.
+     Runs on the scalar path (no SIMD form, one thread); elgen_stepper refuses it. */
+  elgen_int sense;
+  double sense_period;
+  const double* sense_sd;        /* (2p) standard deviations of q then dq (>= 0) */
+  const double* sense_quantum;   /* (2p) quantisation steps of q then dq (0: none) */
+  elgen_int sense_difference;
+  unsigned long long sense_seed;
 } elgen_problem;
 
 typedef struct {
@@ -154,6 +169,9 @@ typedef struct {
   double* peak_demand;
   double* saturated_time;
   char* ev_saturated;
+  /* optional (NULL: not kept; ABI 9): per logged event the q and dq its hold sampled, (max_events, 2p) -- the
+     measured values under sensing, the true state otherwise */
+  double* ev_sample;
 } elgen_result;
 
 /* How a run is executed; the results do not depend on it (bit for bit). Fields marked "out" are written by

@@ -134,6 +134,13 @@ typedef struct {
   double *blocked_until;            /* (n) dopri5: a lost update is re-sent no earlier than retry later */
   elgen_int period_steps;           /* rk4: triggers every period_steps steps (1: every step) */
   double xi[NX + 1];                /* scratch agent state */
+  /* sensing (pb->sense): the held measurement */
+  int sense;
+  elgen_int sense_steps;            /* rk4: a measurement every sense_steps steps */
+  double *Xm;                       /* (len) measured q, dq per follower; controller states copied from X */
+  double *qprev;                    /* ((n+1), P) last measured q (difference velocities); row 0 the leader */
+  double lead_m[2 * P];             /* the leader's measured q, dq */
+  double xd[NX + 1];                /* scratch rates */
   int stop;                         /* status set, stop the run */
   int fast;                         /* the fast path's functions (FAST_CALL) */
   double *pc_rhs, *pc_hold, *pc_trigger;   /* their parameter values per follower (at PCO(i, name)) */
@@ -277,6 +284,88 @@ static void all_sums(ws_t* ws, const double* X) {
   for (elgen_int i = 0; i < ws->n; ++i) neighbour_sums(ws, X, i, ws->sq + i * P, ws->sv + i * P);
 }
 
+/* ------------------------------------------------------------------------------------------ */
+/* sensing (elgen_api.h, pb->sense): measurements drawn at the sensing instants and held          */
+static inline unsigned long long sense_mix(unsigned long long z) {   /* splitmix64's finaliser */
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+/* N(0, 1) number ctr of the stream seed (Box-Muller; counter-based: no state, any order) */
+static double sense_normal(unsigned long long seed, unsigned long long ctr) {
+  const unsigned long long a = sense_mix(seed ^ sense_mix(2ULL * ctr + 0x9E3779B97F4A7C15ULL));
+  const unsigned long long b = sense_mix(seed ^ sense_mix(2ULL * ctr + 1ULL + 0x9E3779B97F4A7C15ULL));
+  const double u1 = ((double)(a >> 11) + 1.0) * (1.0 / 9007199254740992.0);   /* (0, 1] */
+  const double u2 = (double)(b >> 11) * (1.0 / 9007199254740992.0);           /* [0, 1) */
+  return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
+/* y = quantum * round((x + sd * N) / quantum), entry c of 2P of agent a (0 leader) at sensing instant k */
+static inline double sense_value(const elgen_problem* pb, double x, elgen_int k, elgen_int a, int c) {
+  const double sd = pb->sense_sd[c], qt = pb->sense_quantum[c];
+  if (sd > 0.0) {
+    const unsigned long long ctr = ((unsigned long long)k * (unsigned long long)(pb->n + 1) +
+                                    (unsigned long long)a) * (unsigned long long)(2 * P) + (unsigned long long)c;
+    x += sd * sense_normal(pb->sense_seed, ctr);
+  }
+  if (qt > 0.0) x = qt * nearbyint(x / qt);
+  return x;
+}
+
+/* the measurement at sensing instant k (t = k sense_period) of the leader and every follower from the true X */
+static void sense_measure(ws_t* ws, const double* X, elgen_int k) {
+  const elgen_problem* pb = ws->pb;
+  const double T = pb->sense_period;
+  for (elgen_int a = 0; a <= ws->n; ++a) {
+    const double* x = a ? X + XO(a - 1) : NULL;
+    double* y = a ? ws->Xm + XO(a - 1) : ws->lead_m;
+    double* qp = ws->qprev + a * P;
+    for (int c = 0; c < P; ++c) y[c] = sense_value(pb, a ? x[c] : pb->q0[c], k, a, c);
+    for (int c = 0; c < P; ++c) {
+      const double v = a ? x[P + c] : 0.0;
+      if (!pb->sense_difference) y[P + c] = sense_value(pb, v, k, a, P + c);
+      else y[P + c] = k == 0 ? v : (y[c] - qp[c]) / T;   /* backward difference of the measured q */
+      qp[c] = y[c];
+    }
+  }
+  /* s_q,i, s_v,i of the measurement (leader included), held with it */
+  for (elgen_int i = 0; i < ws->n; ++i) {
+    const double* xi = ws->Xm + XO(i);
+    double* sq = ws->sq + i * P;
+    double* sv = ws->sv + i * P;
+    for (int c = 0; c < P; ++c) { sq[c] = 0.0; sv[c] = 0.0; }
+    for (elgen_int e = pb->indptr[i + 1]; e < pb->indptr[i + 2]; ++e) {
+      const elgen_int j = pb->indices[e];
+      const double w = pb->weights[e];
+      const double* xj = j ? ws->Xm + XO(j - 1) : ws->lead_m;
+      for (int c = 0; c < P; ++c) { sq[c] += w * (xi[c] - xj[c]); sv[c] += w * (xi[P + c] - xj[P + c]); }
+    }
+  }
+}
+
+/* the held measurement with the controller states (mu, theta_hat, eta: exact, the controller's own) of X */
+static const double* sense_view(ws_t* ws, const double* X) {
+  for (elgen_int i = 0; i < ws->n; ++i)
+    if (ANX(i) > 2 * P) memcpy(ws->Xm + XO(i) + 2 * P, X + XO(i) + 2 * P, sizeof(double) * (size_t)(ANX(i) - 2 * P));
+  return ws->Xm;
+}
+
+/* Xdot under sensing: the plant's rows (q' = dq, q'' = M^-1 (tau - C dq - g), eq. el_dynamics_1) at the true
+   state; the controller states' rows from the held measurement and its sums */
+static void sense_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
+  for (elgen_int i = 0; i < ws->n; ++i) {
+    const elgen_int nx = ANX(i);
+    call_rhs(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, ws->tau + i * P, i, &t, Xdot + XO(i));
+    if (nx > 2 * P) {
+      memcpy(ws->xi, ws->Xm + XO(i), sizeof(double) * 2 * P);
+      memcpy(ws->xi + 2 * P, X + XO(i) + 2 * P, sizeof(double) * (size_t)(nx - 2 * P));
+      call_rhs(ws, ws->xi, ws->sq + i * P, ws->sv + i * P, ws->tau + i * P, i, &t, ws->xd);
+      memcpy(Xdot + XO(i) + 2 * P, ws->xd + 2 * P, sizeof(double) * (size_t)(nx - 2 * P));
+    }
+  }
+}
+
 /* the SIMD form (elgen_driver_simd.c): a build with elgen_simd_<isa>.c units, on x86-64 */
 #if FAST_PATH && defined(ELGEN_SIMD_FORM) && defined(__x86_64__)
 #define SIMD_FORM 1
@@ -296,6 +385,7 @@ static void network_rhs(ws_t* ws, const double* X, double t, double* Xdot) {
   double sq[P] = {0.0}, sv[P] = {0.0};
   if (ws->par) { par_network_rhs(ws, X, t, Xdot); return; }
   if (ws->simd) { simd_network_rhs(ws, X, t, Xdot); return; }
+  if (ws->sense) { sense_rhs(ws, X, t, Xdot); return; }
   for (elgen_int i = 0; i < ws->n; ++i) {
 #if ELGEN_RHS_SUMS
     neighbour_sums(ws, X, i, sq, sv);
@@ -501,6 +591,8 @@ static double next_delivery(const ws_t* ws) {
 /* an event of agent i at t: sample and hold (elgen_hold) the input and the memory, through the link */
 static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_int step) {
   const elgen_problem* pb = ws->pb;
+  if (ws->res->ev_sample && ws->res->ev_agent && ws->res->n_events < pb->max_events)
+    memcpy(ws->res->ev_sample + ws->res->n_events * 2 * P, X + XO(i), sizeof(double) * 2 * P);
   if (ws->link) {
     if (pb->loss > 0.0 && rng_uniform(ws) < pb->loss) {          /* lost: the input and the memory stay */
       ws->res->n_lost++;
@@ -531,7 +623,12 @@ static void take_event(ws_t* ws, const double* X, elgen_int i, double t, elgen_i
 
 /* t = 0: an event for every agent */
 static void initial_events(ws_t* ws, const double* X) {
-  all_sums(ws, X);
+  if (ws->sense) {
+    sense_measure(ws, X, 0);
+    X = sense_view(ws, X);
+  } else {
+    all_sums(ws, X);
+  }
   for (elgen_int i = 0; i < ws->n; ++i) take_event(ws, X, i, 0.0, 0);
 }
 
@@ -586,10 +683,12 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
   res->progress_t = t;
   if (ws->n_pending) deliver(ws, t);                 /* delayed updates due by the step's end */
   /* triggers at the step's end (periodic evaluation: at every period_steps-th step); events at t */
+  if (ws->sense && (k + 1) % ws->sense_steps == 0) sense_measure(ws, X, (k + 1) / ws->sense_steps);
   if ((k + 1) % ws->period_steps == 0) {
-    const double* fv = trigger_round(ws, X, t);     /* the sums, and every f (SIMD form, threads) or NULL */
+    const double* Xt = ws->sense ? sense_view(ws, X) : X;   /* what the triggers and holds see */
+    const double* fv = ws->sense ? NULL : trigger_round(ws, X, t);   /* the sums, every f (SIMD, threads) or NULL */
     for (elgen_int i = 0; i < n; ++i) {
-      double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+      double f = fv ? fv[i] : call_trigger(ws, Xt + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
       if (!(f < 0.0)) {
         if (isnan(f)) {
           char msg[160];
@@ -597,7 +696,7 @@ static int rk4_step(ws_t* ws, elgen_int k, elgen_int nsteps, elgen_int stride) {
           set_status(ws, ELGEN_DIVERGED, i, t, msg);
           break;
         }
-        take_event(ws, X, i, t, k + 1);
+        take_event(ws, Xt, i, t, k + 1);
       }
     }
   }
@@ -874,16 +973,22 @@ static void run_dopri5(ws_t* ws) {
       }
       {
         if (sample) {
-          const double* fv = trigger_round(ws, X, t);
+          const double* Xt = X;
+          if (ws->sense) {                              /* a sensing instant: the new measurement */
+            sense_measure(ws, X, (elgen_int)llround(t / pb->sense_period));
+            Xt = sense_view(ws, X);
+            changed = 1;                                /* the controller states' rates see it */
+          }
+          const double* fv = ws->sense ? NULL : trigger_round(ws, X, t);
           for (elgen_int i = 0; i < n && !ws->stop; ++i) {
             if (ws->blocked_until && t < ws->blocked_until[i] - 1e-12 * (1.0 + fabs(t))) continue;
-            double f = fv ? fv[i] : call_trigger(ws, X + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
+            double f = fv ? fv[i] : call_trigger(ws, Xt + XO(i), ws->sq + i * P, ws->sv + i * P, i, t);
             if (isnan(f)) {
               char msg[160];
               snprintf(msg, sizeof msg, "trigger function of agent %lld is NaN at t = %.9g", (long long)(i + 1), t);
               set_status(ws, ELGEN_DIVERGED, i, t, msg);
             } else if (f >= 0.0) {
-              take_event(ws, X, i, t, accepted);
+              take_event(ws, Xt, i, t, accepted);
               changed = 1;
             }
           }
@@ -998,6 +1103,32 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
     res->status = ELGEN_BAD_INPUT;
     return ELGEN_BAD_INPUT;
   }
+  if (pb->sense) {
+    int bad = !(pb->sense_period > 0.0) || !isfinite(pb->sense_period) || !pb->sense_sd || !pb->sense_quantum;
+    for (int c = 0; !bad && c < 2 * P; ++c)
+      bad = !(pb->sense_sd[c] >= 0.0 && isfinite(pb->sense_sd[c])) ||
+            !(pb->sense_quantum[c] >= 0.0 && isfinite(pb->sense_quantum[c]));
+    if (bad) {
+      snprintf(res->message, sizeof res->message, "invalid sensing (sense_period > 0, sense_sd and sense_quantum: "
+               "2p entries each >= 0)");
+      res->status = ELGEN_BAD_INPUT;
+      return ELGEN_BAD_INPUT;
+    }
+    if (pb->method == ELGEN_RK4) {
+      double m = pb->sense_period / pb->h;
+      if (fabs(m - nearbyint(m)) > 1e-9 * fmax(1.0, m) || nearbyint(m) < 1.0) {
+        snprintf(res->message, sizeof res->message, "sense_period %.9g is not a multiple of the rk4 step %.9g",
+                 pb->sense_period, pb->h);
+        res->status = ELGEN_BAD_INPUT;
+        return ELGEN_BAD_INPUT;
+      }
+    } else if (pb->trigger_period != pb->sense_period) {
+      snprintf(res->message, sizeof res->message, "dopri5 with sensing evaluates the triggers at the sensing "
+               "instants: trigger_period must equal sense_period");
+      res->status = ELGEN_BAD_INPUT;
+      return ELGEN_BAD_INPUT;
+    }
+  }
   if (pb->method == ELGEN_RK4 && pb->trigger_period > 0.0) {
     double m = pb->trigger_period / pb->h;
     if (fabs(m - nearbyint(m)) > 1e-9 * fmax(1.0, m) || nearbyint(m) < 1.0) {
@@ -1025,6 +1156,7 @@ static void ws_free(ws_t* ws) {
     for (elgen_int i = 0; i < ws->n; ++i) { free(ws->pend_t[i]); free(ws->pend_tau[i]); free(ws->pend_seq[i]); }
   free(ws->pend_t); free(ws->pend_tau); free(ws->pend_seq); free(ws->pend_n); free(ws->pend_cap);
   free(ws->seq); free(ws->applied_seq); free(ws->tau_tmp); free(ws->blocked_until);
+  free(ws->Xm); free(ws->qprev);
   free(ws->pc_rhs); free(ws->pc_hold); free(ws->pc_trigger);
   free(ws->tt_rhs.v); free(ws->tt_rhs.at); free(ws->tt_rhs.src);
   free(ws->tt_trigger.v); free(ws->tt_trigger.at); free(ws->tt_trigger.src);
@@ -1155,6 +1287,14 @@ static int ws_alloc(ws_t* ws, const elgen_problem* pb, elgen_result* res) {
   }
   ws->link = pb->delay_max > 0.0 || pb->loss > 0.0;
   ws->rng = pb->seed;
+  ws->sense = pb->sense != 0;
+  if (ws->sense) {
+    ws->Xm = (double*)calloc((size_t)len + 1, sizeof(double));
+    ws->qprev = (double*)calloc((size_t)((n + 1) * P), sizeof(double));
+    ok = ok && ws->Xm && ws->qprev;
+    ws->sense_steps = pb->method == ELGEN_RK4 ? (elgen_int)llround(pb->sense_period / pb->h) : 1;
+    if (ws->sense_steps < 1) ws->sense_steps = 1;
+  }
   ws->period_steps = 1;
   if (pb->method == ELGEN_RK4 && pb->trigger_period > 0.0) {
     ws->period_steps = (elgen_int)llround(pb->trigger_period / pb->h);
@@ -1259,6 +1399,10 @@ int elgen_simulate(const elgen_problem* pb, elgen_result* res) { return elgen_si
 /* how a run is executed (ex NULL: the defaults): the SIMD form, threads; what ran is written back */
 static int exec_setup(ws_t* ws, elgen_exec* ex) {
   if (ex) { ex->simd_lanes = 0; ex->threads_used = 1; ex->math_used = 0; ex->simd_isa[0] = 0; ex->note[0] = 0; }
+  if (ws->sense) {                  /* the measurement layer runs on the scalar path, one thread */
+    if (ex) snprintf(ex->note, sizeof ex->note, "scalar, one thread: sensing (measurement noise, quantisation)");
+    return 1;
+  }
   if (!simd_setup(ws, ex ? (int)ex->simd : -1, ex ? (int)ex->math : 0, ex)) {
     snprintf(ws->res->message, sizeof ws->res->message, "out of memory for the SIMD form");
     ws->res->status = ELGEN_NO_MEMORY;
@@ -1313,6 +1457,9 @@ elgen_stepper* elgen_stepper_new(const elgen_problem* pb, int* status, char* mes
     reset_result(&s->res, 0);
     if (s->pb.method != ELGEN_RK4) {
       snprintf(s->res.message, sizeof s->res.message, "elgen_stepper runs rk4 only");
+      s->res.status = ELGEN_BAD_INPUT;
+    } else if (s->pb.sense) {
+      snprintf(s->res.message, sizeof s->res.message, "elgen_stepper has no sensing model (the importer measures)");
       s->res.status = ELGEN_BAD_INPUT;
     } else {
       check_problem(&s->pb, &s->res);
