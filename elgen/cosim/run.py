@@ -89,6 +89,11 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     say = _say if progress else None
     b = build if build is not None else codegen(spec, out=codegen_dir, say=say)
     lib, why = None, None
+    if s.sensing is not None:
+        if loop == "c":
+            raise SpecError("the MuJoCo C loop has no sensing model: a spec with an active [sensing] table runs "
+                            "with --loop python (or auto)", key="--loop")
+        loop, why = "python", "the sensing model ([sensing]) is applied in the Python loop"
     if loop != "python":
         from .mujoco_loop import LoopUnavailable, loop_library
         try:
@@ -123,6 +128,10 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
     stride = max(1, int(round(s.out_dt / h)))
     args = dict(nsteps=nsteps, stride=stride, every=every, h=h, t_end=T, bound=s.divergence_bound,
                 zeno_events=s.zeno_events, max_events=s.max_events, nx=nx_max, held=held)
+    if s.sensing is not None:
+        from ..sim.sensing import Sensor
+        args.update(sensor=Sensor(s.sensing, n, p, s.sense_period, ri.q0),
+                    sense_every=max(1, int(round(s.sense_period / h))))
     report = (lambda t: _say(f"cosim t = {t:.4g} / {T:g} s")) if progress else None
     if lib is not None:
         from .mujoco_loop import run_c
@@ -166,6 +175,8 @@ def cosim(spec, plant: str = "mujoco", t_end: float | None = None, *, codegen_di
         "peak_input": {"max": float(held.peak.max()), "per_joint": held.peak.max(axis=0).tolist(),
                        "per_follower": held.peak.max(axis=1).tolist()},
     }
+    if s.sensing is not None:
+        summary["sensing"] = s.sensing.to_json(s.sense_period)
     if saturate:
         t = r.t_final
         sat_on, sat_time = held.sat_on.astype(bool), held.sat_time
@@ -201,8 +212,10 @@ class HeldInputs:
 
 
 def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, zeno_events, max_events, nx,
-                 held, progress=None):
-    """MuJoCo's mj_step and the controllers' step from Python (the arithmetic of elgen_mjloop.c)."""
+                 held, progress=None, sensor=None, sense_every=1):
+    """MuJoCo's mj_step and the controllers' step from Python (the arithmetic of elgen_mjloop.c). ``sensor``
+    (elgen.sim.sensing.Sensor): the controllers step on its measurement, drawn every ``sense_every`` steps and
+    held (the leader's measured q replaces q0)."""
     from .mujoco_loop import LoopRun
     n, p, nm, nc = fleet.n, fleet.p, fleet.nm, nx - 2 * fleet.p
     d, model, T = pl.data, pl.model, t_end
@@ -226,7 +239,19 @@ def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, z
             mem_buf[r] = fleet.memory()
         rows[0] += 1
 
-    step_all = fleet.bind(d.qpos, d.qvel)
+    if sensor is None:
+        step_all = fleet.bind(d.qpos, d.qvel)
+        sense = None
+    else:
+        Qm, DQm = np.zeros((n, p)), np.zeros((n, p))
+        fleet.q0 = np.array(fleet.q0, float)          # its own buffer (it may be the run's q0): the measured leader
+        step_all = fleet.bind(Qm, DQm)
+
+        def sense(k):
+            qm, dqm = sensor.measure(k, d.qpos, d.qvel)
+            Qm[:], DQm[:] = qm[1:], dqm[1:]
+            fleet.q0[:] = qm[0]
+        sense(0)
     wall0 = time.perf_counter()
     last_print = wall0
     tau, ev = step_all(0.0)
@@ -251,6 +276,8 @@ def _python_loop(mujoco, pl, fleet, *, nsteps, stride, every, h, t_end, bound, z
             break
         k += 1
         t = t_next
+        if sense is not None and k % sense_every == 0:
+            sense(k // sense_every)
         if k % every:                 # periodic evaluation: the controllers sample at k * period only
             if k % stride == 0 and k != nsteps:
                 record(t)

@@ -66,12 +66,16 @@ class ReferenceRun:
 
 
 def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, record: Callable | None = None,
-                 tau_max: np.ndarray | None = None) -> ReferenceRun:
+                 tau_max: np.ndarray | None = None, quantum: tuple | None = None) -> ReferenceRun:
     """rk4 with inputs held over each step, neighbour sums recomputed at every stage, triggers checked at
     every step's end (event when f_i ≥ 0), t = 0 an event of every agent. Followers of different models
     (``[[followers]]`` groups) are evaluated group by group; controller states of different lengths (the
     adaptive controller's Θ̂_i) are stored zero-padded to the longest. ``tau_max`` ((n, p) or (p,)): every
-    held input clipped to ±tau_max when it is sampled (saturation)."""
+    held input clipped to ±tau_max when it is sampled (saturation). ``quantum`` = (quantum_q (p,), quantum_dq (p,)
+    or None, velocity "measured" | "difference", period_steps): the noise-free sensing model of [sensing] — every
+    period_steps steps the leader's and followers' q (and dq, or dq from the backward difference of the measured q)
+    rounded to the nearest multiple of the quantum and held; sums, holds, triggers and the controller states'
+    rates use the measurement, the plant the true state."""
     n, p = spec.n, spec.dof
     if model is not None:
         groups = [(slice(0, n), model, np.asarray(spec.agent.param_table, float), spec.group_model(spec.groups[0]).n_theta
@@ -93,10 +97,42 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
     tk = "mixed" if dynamic else tk
     r_max = max(g[3] for g in groups) if kind == "adaptive" else 0
 
+    lead = [q0, np.zeros(p)]                     # what the followers see of the leader (q, dq)
+
     def sums(q, dq):
-        Q = np.vstack([q0, q])
-        V = np.vstack([np.zeros(p), dq])
+        Q = np.vstack([lead[0], q])
+        V = np.vstack([lead[1], dq])
         return deg[:, None] * q - A @ Q, deg[:, None] * dq - A @ V
+
+    meas = {"Y": None}                           # the held measurement (n, 2p) under sensing
+
+    def view(X):
+        """The state the controllers see: the measured q, dq with their own (exact) controller states."""
+        return X if meas["Y"] is None else np.hstack([meas["Y"], X[:, 2 * p:]])
+
+    def rnd(v, qt):
+        if qt is None:
+            return v
+        qt = np.broadcast_to(np.asarray(qt, float), v.shape)
+        out = v.copy()
+        on = qt > 0
+        out[on] = qt[on] * np.round(v[on] / qt[on])
+        return out
+
+    def measure(X, k):
+        qq, qdq, velocity, ps = quantum
+        T = ps * h
+        qm, qm0 = rnd(X[:, :p], qq), rnd(q0, qq)
+        if velocity == "difference":
+            if k == 0:
+                dqm, dqm0 = X[:, p:2 * p].copy(), np.zeros(p)
+            else:
+                dqm, dqm0 = (qm - meas["qp"]) / T, np.zeros(p)
+        else:
+            dqm, dqm0 = rnd(X[:, p:2 * p], qdq), np.zeros(p)       # the leader's dq is known (0)
+        meas["qp"], meas["qp0"] = qm, qm0
+        meas["Y"] = np.hstack([qm, dqm])
+        lead[0], lead[1] = qm0, dqm0
 
     def qddot(q, dq, tau):
         out = np.empty_like(q)
@@ -123,8 +159,10 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
             return s, Ys, Yth
 
     def deriv(X, tau, mem, t):
+        dq_true = X[:, p:2 * p]
+        dd = qddot(X[:, :p], dq_true, tau)                             # the plant: the true state
+        X = view(X)                                                    # the controller: what it measures
         q, dq, c = X[:, :p], X[:, p:2 * p], X[:, 2 * p:X.shape[1] - dynamic]
-        dd = qddot(q, dq, tau)
         if kind == "variable_gain":
             dc = ctl.alpha * np.sum(dq ** 2, axis=1, keepdims=True)    # eq. control_gain
         elif kind == "constant_gain":
@@ -137,7 +175,7 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
         if dynamic:
             phi = -f_static(X, mem, t)
             dc = np.hstack([dc, (-trg.lam * X[:, -1] + phi)[:, None]])
-        return np.hstack([dq, dd, dc])
+        return np.hstack([dq_true, dd, dc])
 
     def sample(X):
         """(tau, memory) an event would hold at state X."""
@@ -192,7 +230,9 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
     X = np.hstack([ini.q, ini.dq, c0, eta0]).astype(float)
     clip = (lambda v: v) if tau_max is None else (lambda v: np.clip(v, -np.asarray(tau_max, float),
                                                                       np.asarray(tau_max, float)))
-    tau, mem = sample(X)
+    if quantum is not None:
+        measure(X, 0)
+    tau, mem = sample(view(X))
     tau = clip(tau)
     events = [[0] for _ in range(n)]
     nsteps = int(np.ceil(t_end / h - 1e-9))
@@ -206,10 +246,12 @@ def simulate_rk4(spec, t_end: float, h: float, model: NumpyModel | None = None, 
         k4 = deriv(X + hk * k3, tau, mem, t_next)
         X = X + hk / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         t = t_next
-        f = f_trigger(X, mem, t)
+        if quantum is not None and (k + 1) % quantum[3] == 0:
+            measure(X, (k + 1) // quantum[3])
+        f = f_trigger(view(X), mem, t)
         fire = f >= 0
         if fire.any():
-            tau_new, mem_new = sample(X)
+            tau_new, mem_new = sample(view(X))
             tau_new = clip(tau_new)
             tau[fire], mem[fire] = tau_new[fire], mem_new[fire]
             for i in np.nonzero(fire)[0]:

@@ -569,7 +569,8 @@ class SensingSpec:
             return float(a[0]) if np.ptp(a) == 0 else a.tolist()
         return {"noise_q": v(self.noise_q), "noise_dq": v(self.noise_dq), "quantum_q": v(self.quantum_q),
                 "quantum_dq": v(self.quantum_dq), "velocity": self.velocity, "seed": int(self.seed),
-                "period": period if period is not None else self.period, "leader_sensed": True}
+                "period": period if period is not None else self.period,
+                "leader": "q measured like the followers', dq known (0)"}
 
 
 def parse_sensing(t: Table | None, p: int, method: str) -> SensingSpec | None:

@@ -57,6 +57,10 @@ def inapplicable(spec: Spec) -> str | None:
         why.append(f"periodic evaluation (period {tr.period:g} s) checks the trigger only at the sample instants")
     if spec.link is not None and (spec.link.delay_max > 0 or spec.link.loss > 0):
         why.append("the link delays or loses updates, while the proof applies each update at its event")
+    se = getattr(spec, "sensing", None)
+    if se is not None and se.active:
+        why.append("the triggers and holds see noisy or quantised measurements ([sensing]), while the proof "
+                   "assumes exact states: the trigger bounds the measured error, not the true one")
     return "; ".join(why) or None
 
 
@@ -129,6 +133,13 @@ def verify(target: Any, *, overrides: Mapping | Iterable[str] | None = None, sea
         if sat_note:
             report.rows.append(Row("saturation", "the held inputs were saturated ([simulation] saturate)",
                                    "assm:no_saturation", "trajectory", True, float("nan"), None, True, sat_note,
+                                   status="outside the theorem"))
+        se = getattr(spec, "sensing", None)
+        if se is not None and se.active:
+            report.rows.append(Row("sensing", "the controllers measured q, dq with noise or quantisation ([sensing])",
+                                   "exact measurements", "trajectory", True, float("nan"), None, True,
+                                   "outside the theorem: the claims that rest on the trigger set are not applicable "
+                                   "(they assume exact measurements); the others are checked on the true state",
                                    status="outside the theorem"))
         checks = check_along(setup, along) if len(along.t) else []
         if sat_note:

@@ -124,7 +124,8 @@ typedef struct {
      y = round_quantum(x + sd * N(0, 1)), and held until the next one; sense_difference = 1: dq is the backward
      difference of the measured q over sense_period (at t = 0 the initial dq). The held input, the triggers and
      the controller states' rates (mu, theta_hat, eta) use the held measurement (the neighbour sums too).
-     N(0, 1): Box-Muller on a counter-based hash of (sense_seed, k, agent, coordinate); the leader is agent 0.
+     N(0, 1): Box-Muller on a counter-based hash of (sense_seed, k, agent, coordinate); the leader is agent 0,
+     its q measured like the followers', its velocity known (0, as the controller API assumes).
      Runs on the scalar path (no SIMD form, one thread); elgen_stepper refuses it. */
   elgen_int sense;
   double sense_period;

@@ -323,9 +323,9 @@ static void sense_measure(ws_t* ws, const double* X, elgen_int k) {
     double* qp = ws->qprev + a * P;
     for (int c = 0; c < P; ++c) y[c] = sense_value(pb, a ? x[c] : pb->q0[c], k, a, c);
     for (int c = 0; c < P; ++c) {
-      const double v = a ? x[P + c] : 0.0;
-      if (!pb->sense_difference) y[P + c] = sense_value(pb, v, k, a, P + c);
-      else y[P + c] = k == 0 ? v : (y[c] - qp[c]) / T;   /* backward difference of the measured q */
+      if (!a) y[P + c] = 0.0;                            /* the leader is stationary: dq_0 = 0 is known */
+      else if (!pb->sense_difference) y[P + c] = sense_value(pb, x[P + c], k, a, P + c);
+      else y[P + c] = k == 0 ? x[P + c] : (y[c] - qp[c]) / T;   /* backward difference of the measured q */
       qp[c] = y[c];
     }
   }
