@@ -129,6 +129,15 @@ def export_fmu(spec, kind: str = "controller", *, agent: int = 1, out: str | os.
     spec.require("controller", "trigger", "initial")
     if kind == "controller" and (not isinstance(agent, int) or not 1 <= agent <= spec.n):
         raise SpecError(f"--agent must be a follower index 1..{spec.n}, got {agent}", key="--agent")
+    se = getattr(spec, "sensing", None)
+    if se is not None and se.active:
+        if kind == "network":
+            raise SpecError("the network FMU has no sensing model (its closed loop measures exactly): remove "
+                            "[sensing], or export --kind controller and feed it measured values", file=spec.path,
+                            key="sensing")
+        if say is not None:
+            say("the controller FMU sees what the importer feeds it: [sensing] is not built in (noise and "
+                "quantisation are the importer's business)")
     me = interface == "me"
     if spec.simulation.method != "rk4" and kind == "network" and not me and say is not None:
         say(f"the spec's method is {spec.simulation.method}; the network FMU steps rk4 at h = {spec.simulation.step:g}")

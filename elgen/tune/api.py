@@ -90,6 +90,8 @@ def make_config(spec: Spec, *, vary: Sequence[str], objectives=DEFAULT_OBJECTIVE
     if isinstance(graph, (int, float)) and not isinstance(graph, bool):
         graph = RandomGraph(density=float(graph))
     draw_overrides, draw_plan = ({},), None
+    se = getattr(spec, "sensing", None)
+    noisy = se is not None and bool(se.noise_q.any() or se.noise_dq.any())    # [sensing] noise: draws over seeds
     if random or graph is not None:
         n = DEFAULT_DRAWS if draws is None else _int(draws, "--draws", 1)
         for r in random:
@@ -99,10 +101,17 @@ def make_config(spec: Spec, *, vary: Sequence[str], objectives=DEFAULT_OBJECTIVE
         plan = build_plan(spec, (), n, seed, random, graph)
         draw_overrides = tuple(p.overrides for p in plan.points)
         draw_plan = {k: v for k, v in plan.describe().items() if k != "axes"}
+        if noisy:                                   # each draw also its own noise stream
+            draw_overrides = tuple({**d, "sensing.seed": se.seed + r} for r, d in enumerate(draw_overrides))
+            draw_plan["sensing_seeds"] = [se.seed + r for r in range(len(draw_overrides))]
+    elif (draws is not None or robust is not None) and noisy:   # the draws are noise streams: seed, seed + 1, ...
+        n = DEFAULT_DRAWS if draws is None else _int(draws, "--draws", 1)
+        draw_overrides = tuple({"sensing.seed": se.seed + r} for r in range(n))
+        draw_plan = {"samples": n, "sensing_seeds": [se.seed + r for r in range(n)]}
     elif draws is not None:
-        raise SpecError("--draws N runs each candidate on N random initial states or graphs: give --random "
-                        "KEY=LO:HI and/or --random-graph DENSITY", file=CLI, key="--draws")
-    elif robust is not None:
+        raise SpecError("--draws N runs each candidate on N random initial states, graphs or noise streams: give "
+                        "--random KEY=LO:HI and/or --random-graph DENSITY, or [sensing] noise", file=CLI, key="--draws")
+    elif robust is not None and not noisy:
         raise SpecError("--robust combines the runs of a candidate over random draws: give --random and/or "
                         "--random-graph", file=CLI, key="--robust")
     spec.require("controller", "trigger", "initial")
