@@ -76,7 +76,8 @@ def test_driver_check_program(build, tmp_path):
     assert cases and all(v[4] == "ok" for v in cases.values()), {k: v for k, v in cases.items() if v[4] != "ok"}
     forms = [k for k in cases if k.startswith("forms_")]
     assert len(forms) == 12 and any("threads3:3" in k for k in forms)      # threads ran (one follower each)
-    assert {"rk4", "dopri5", "rk4_diverged", "rk4_step_limit", "bad_nx_wrong", "bad_h_nan", "stepper"} <= set(cases)
+    assert {"rk4", "dopri5", "rk4_diverged", "rk4_step_limit", "bad_nx_wrong", "bad_h_nan", "stepper", "rk4_sensing",
+            "dopri5_sensing", "bad_sensing_negative_sd", "stepper_sensing"} <= set(cases)
     spec = elgen.load_spec(PAPER / "sim3_adaptive.toml")
     res = elgen.simulate(spec, t_end=2000 * spec.simulation.step, build=build)
     assert np.array_equal(x_final, res.x_final)

@@ -57,11 +57,12 @@ static void alloc(buffers* b, const elgen_problem* pb) {
   b->r.x_final = malloc(sizeof(double) * n * ELGEN_NX);
   b->r.tau_final = malloc(sizeof(double) * n * ELGEN_P);
   b->r.mem_final = malloc(sizeof(double) * (n * ELGEN_NM + 1));
+  b->r.ev_sample = malloc(sizeof(double) * ev * 2 * ELGEN_P);   /* the sampled q, dq of every event */
 }
 
 static void release(buffers* b) {
   free(b->r.t); free(b->r.x); free(b->r.tau); free(b->r.mem); free(b->r.ev_agent); free(b->r.ev_time);
-  free(b->r.ev_step); free(b->r.x_final); free(b->r.tau_final); free(b->r.mem_final);
+  free(b->r.ev_step); free(b->r.x_final); free(b->r.tau_final); free(b->r.mem_final); free(b->r.ev_sample);
 }
 
 /* run pb; expect one of the statuses in want[0..nwant-1]; returns the status */
@@ -148,6 +149,37 @@ int main(int argc, char** argv) {
   run_case("rk4_small_output", &pb, OK, 1, 0, NULL);
   pb.method = ELGEN_DOPRI5; pb.max_steps = 10000000;
   run_case("dopri5_small_output", &pb, DOPRI, 3, 0, NULL);
+
+  /* sensing: noise and quantisation (rk4 every step, rk4 difference velocities every 5 steps, dopri5 at the
+     sensing period), and the settings it refuses */
+  {
+    double sd[2 * ELGEN_P], qt[2 * ELGEN_P], sd_bad[2 * ELGEN_P];
+    for (int c = 0; c < 2 * ELGEN_P; ++c) { sd[c] = c < ELGEN_P ? 1e-3 : 1e-2; qt[c] = c < ELGEN_P ? 1e-4 : 0.0; }
+    for (int c = 0; c < 2 * ELGEN_P; ++c) sd_bad[c] = c == 1 ? -1.0 : 0.0;
+    setup(&pb, steps);
+    pb.sense = 1; pb.sense_period = EX_H; pb.sense_sd = sd; pb.sense_quantum = qt; pb.sense_seed = 5;
+    run_case("rk4_sensing", &pb, ANY, 4, 0, NULL);
+    pb.sense_period = 5 * EX_H; pb.sense_difference = 1; pb.sense_sd = sd_bad; sd_bad[1] = 0.0;
+    run_case("rk4_sensing_difference", &pb, ANY, 4, 0, NULL);
+    pb.method = ELGEN_DOPRI5; pb.max_steps = 10000000; pb.cap_out = steps + 10;
+    pb.trigger_period = pb.sense_period = 20 * EX_H; pb.sense_sd = sd; pb.sense_difference = 0;
+    run_case("dopri5_sensing", &pb, DOPRI, 3, 0, NULL);
+    pb.trigger_period = 0.0;
+    run_case("bad_dopri5_sensing_period", &pb, BAD, 1, 0, NULL);
+    setup(&pb, steps);
+    pb.sense = 1; pb.sense_period = 1.5 * EX_H; pb.sense_sd = sd; pb.sense_quantum = qt;
+    run_case("bad_sensing_not_a_multiple", &pb, BAD, 1, 0, NULL);
+    pb.sense_period = EX_H; sd_bad[1] = -1.0; pb.sense_sd = sd_bad;
+    run_case("bad_sensing_negative_sd", &pb, BAD, 1, 0, NULL);
+    pb.sense_sd = NULL;
+    run_case("bad_sensing_no_sd", &pb, BAD, 1, 0, NULL);
+    pb.sense_sd = sd;
+    int st_s = -1;
+    char msg_s[256];
+    elgen_stepper* ss = elgen_stepper_new(&pb, &st_s, msg_s, (int)sizeof msg_s);
+    printf("CASE stepper_sensing %d 0 0 0 %s\n", st_s, (!ss && st_s == ELGEN_BAD_INPUT && msg_s[0]) ? "ok" : "UNEXPECTED");
+    if (ss || st_s != ELGEN_BAD_INPUT) { failures++; elgen_stepper_free(ss); }
+  }
 
   /* sizes and settings the driver refuses */
   struct { const char* name; int field; double value; } bad[] = {
