@@ -73,6 +73,11 @@ def report(s: dict, as_json: bool = False) -> None:
           f"max ||dq_i|| = {_fmt(s['final']['max_velocity'])} at t = {_fmt(s['t_final'])}; "
           f"converged (< {s['consensus_tol']:g}): {'yes' if s['converged'] else 'no'}")
     print(f"status: {s['status']}" + (f" ({s['message']})" if s["message"] else ""))
+    se = s.get("sensing")
+    if se:
+        print(f"sensing: noise q {se['noise_q']}, dq {se['noise_dq']}; quantum q {se['quantum_q']}, dq "
+              f"{se['quantum_dq']}; velocity {se['velocity']}; period {se['period']:g} s; seed {se['seed']} "
+              "(the controllers see the measurement, the plant the true state)")
     ex = s.get("execution")
     if ex:
         form = {"simd": f"the SIMD form ({ex['simd_isa']}, {ex['simd_lanes']} lanes)", "fast": "the scalar fast path",
