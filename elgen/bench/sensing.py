@@ -4,6 +4,8 @@ trigger family with noisy and quantised sensing (issue 27's closing note; docs/s
 For each spec and rule (trigger.kind = mixed, state, time): noise_q in {0, 1e-5, 1e-4, 1e-3} rad with noise_dq ten
 times larger (measured at every rk4 step), and a 16-bit encoder (quantum_q = 2 pi / 2^16) with difference
 velocities at 1 kHz. rk4 at the spec's step to --t-end (150 s). Prints a Markdown table; --json writes the rows.
+--no-guards switches the Zeno guards off and sizes the event log for an event of every follower at every step,
+so that runs whose rule fires densely under noise still reach --t-end (about 60 bytes per logged event).
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rules", default=",".join(RULES))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--no-guards", action="store_true")
     args = ap.parse_args(argv)
     root = Path(__file__).resolve().parents[2] / "specs" / "paper"
     rows = []
@@ -45,6 +48,10 @@ def main(argv=None) -> int:
             for label, ov in cases():
                 ov = dict(ov, **{"trigger.kind": rule, "simulation.t_end": args.t_end, "simulation.method": "rk4",
                                  "sensing.seed": args.seed})
+                if args.no_guards:
+                    steps = math.ceil(args.t_end / base.simulation.step)
+                    ov.update({"simulation.zeno_events": 10 ** 12, "simulation.zeno_min_interval": 0.0,
+                               "simulation.zeno_window": 0.0, "simulation.max_events": base.n * (steps + 2)})
                 t0 = time.perf_counter()
                 r = elgen.simulate(base.with_overrides(ov))
                 s = r.summary
