@@ -884,7 +884,9 @@ static void run_dopri5(ws_t* ws) {
         if (ws->blocked_until[i] > t) t_stop = fmin(t_stop, ws->blocked_until[i]);
     if (pb->trigger_period > 0.0) {
       double ks = floor(t / pb->trigger_period * (1.0 + 1e-12) + 1e-9) + 1.0;
-      t_stop = fmin(t_stop, ks * pb->trigger_period);
+      double tk = ks * pb->trigger_period;
+      if (tk < t_stop)              /* a sample instant that is t_end up to rounding: end there (no sliver step) */
+        t_stop = pb->t_end - tk <= 1e-12 * fmax(1.0, fabs(pb->t_end)) ? pb->t_end : tk;
     }
     int last = (t + 1.01 * h >= t_stop);
     if (last) h = t_stop - t;
