@@ -215,3 +215,35 @@ def test_dopri5_without_period_from_the_command_line(cli):
     r = cli("simulate", SIM2, "--t-end", "0.01", "--method", "dopri5", "--set", "sensing.noise_q=1e-3",
             "--set", "sensing.period=1e-3", "--set", "trigger.period=2e-3")
     assert r.code == 2 and "'trigger.period'" in r.err and "Traceback" not in r.err, r
+
+
+def test_cosim_python_loop_measures_as_the_driver():
+    """MuJoCo as the plant: the Python loop draws the driver's stream, so the events equal elgen simulate's."""
+    pytest.importorskip("mujoco")
+    from conftest import ROOT
+    spec = elgen.load_spec(ROOT / "specs" / "examples" / "ur5e_constant_gain.toml",
+                           {"simulation.t_end": 0.3, "sensing.noise_q": 1e-3, "sensing.noise_dq": 1e-2,
+                            "sensing.seed": 3})
+    b = elgen.codegen(spec)
+    a, m = elgen.simulate(spec, build=b), elgen.cosim(spec, build=b)
+    assert m.summary["loop"] == "python" and "sensing" in m.summary["loop_note"] and m.summary["sensing"]
+    assert np.array_equal(a.events_step, m.events_step) and np.array_equal(a.events_agent, m.events_agent)
+    assert np.abs(a.x_final - m.x_final).max() < 1e-9
+    with pytest.raises(elgen.SpecError) as exc:
+        elgen.cosim(spec, build=b, loop="c")
+    assert exc.value.key == "--loop"
+
+
+def test_tune_draws_noise_streams_and_the_network_fmu_refuses_sensing():
+    from elgen.tune.api import make_config
+    spec = elgen.load_spec(SIM2, {"sensing.noise_q": 1e-4, "sensing.seed": 5})
+    _, cfg = make_config(spec, vary=["trigger.beta1=0.3:0.7"], draws=3, method="rk4")
+    assert [d["sensing.seed"] for d in cfg.draws] == [5, 6, 7]
+    _, one = make_config(spec, vary=["trigger.beta1=0.3:0.7"], method="rk4")
+    assert one.draws == ({},)
+    with pytest.raises(elgen.SpecError) as exc:
+        make_config(elgen.load_spec(SIM2), vary=["trigger.beta1=0.3:0.7"], draws=3, method="rk4")
+    assert exc.value.key == "--draws"
+    with pytest.raises(elgen.SpecError) as exc:
+        elgen.export_fmu(spec, "network")
+    assert exc.value.key == "sensing"
