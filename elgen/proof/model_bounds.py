@@ -317,6 +317,7 @@ class _TrigProblem:
         self.H, self.lo, self.hi = H, lo, hi
 
     def prepare(self):
+        self.H.kernel                      # compiled and laid out once, before the workers fork
         if self.H.refines:
             self.H.expansion
 
@@ -363,6 +364,8 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
     else:
         problem = _TrigProblem(H, bnd.lo[H.dep], bnd.hi[H.dep])
         dep, terms = list(H.dep), H.T
+        if H.kernel is not None:
+            method += "; Taylor bounds by the compiled C kernel"
         method_refined = method + "; boxes near the settling level bounded again by its exact local expansion in sin/cos"
         value_at = lambda z: float(np.linalg.eigvalsh(H.value(z)[0])[-1])
     share = max(share - (time.perf_counter() - t0), 1e-3)      # forming the series counts against the budget

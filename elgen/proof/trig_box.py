@@ -113,6 +113,7 @@ class TrigMatrix:
         self.dropped = (alpha_all[~keep], w_all[~keep], ce_all[~keep], ent_all[~keep])
         self.order = int(order)
         self.refines = bool(refine)
+        self.use_c = True                                        # the compiled kernel when there is one
         self._expansion = None
         self.alpha = alpha_all[keep]
         self.w = w_all[keep]
@@ -269,8 +270,27 @@ class TrigMatrix:
         sig, eps, Cm, mag, rad, nat = self.local(lo, hi)
         return lambda_max_bound(Cm, self._layout, mag, sig, eps, rad, nat)
 
+    @property
+    def kernel(self):
+        """The compiled Taylor bound (elgen.proof.ckernel), or None (no C compiler, or a shape it does not take)."""
+        if not hasattr(self, "_kernel"):
+            from . import ckernel
+            k = ckernel.TaylorKernel(self) if ckernel.available() else None
+            self._kernel = k if k is not None and k.ok else None
+        return self._kernel
+
     def _taylor(self, lo: np.ndarray, hi: np.ndarray):
-        """The second-order Taylor bounds (module docstring)."""
+        """The second-order Taylor bounds (module docstring): compiled C when available, else NumPy."""
+        K = self.kernel if self.use_c else None
+        if K is None:
+            return self._taylor_numpy(lo, hi)
+        c = 0.5 * (lo + hi)
+        r = np.nextafter(np.maximum(hi - c, c - lo), np.inf)
+        ub, score, lam = K.taylor(c, r)
+        return ub, score, c, lam
+
+    def _taylor_numpy(self, lo: np.ndarray, hi: np.ndarray):
+        """The second-order Taylor bounds in NumPy."""
         b, n, nz = lo.shape[0], self.n, self.nz
         if self.T == 0 and not self.const_rad.any():            # H = 0 exactly
             return np.zeros(b), np.zeros((b, nz)), 0.5 * (lo + hi), np.zeros(b)
