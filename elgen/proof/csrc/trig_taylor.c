@@ -348,8 +348,24 @@ static void box(const model *m, const double *r, const double *acc, double *ub, 
         score[m->ki[p]] += v;
         if (m->li[p] != m->ki[p]) score[m->li[p]] += v;
     }
+    /* the remainder's share of coordinate k: r_k ∂/∂r_k of the extreme diagonal's Σ|w|ρ³ (cubic in r, so a
+     * coordinate left wide, like a last joint with a small inertia, gets its share); a heuristic, not a bound */
+    double share[NMAX] = {0}, stot = 0;
+    for (int e = 0; e < ne; e++) {
+        int i = m->pi[e], j = m->pj[e];
+        double a = fabs(V[i * n + ext]) * fabs(V[j * n + ext]) * (i == j ? 1.0 : 2.0);
+        if (a == 0) continue;
+        const double *w3 = m->mw3 + (size_t)e * nz * nz * nz;
+        for (int q = 0; q < nz; q++) {
+            double d = 0;
+            for (int k = 0; k < nz * nz; k++) d += r2[k] * w3[k * nz + q];
+            share[q] += a * r[q] * d;
+        }
+    }
+    for (int k = 0; k < nz; k++) stot += share[k];
     for (int k = 0; k < nz; k++)
-        score[k] += R3t[ext * n + ext] * (tot > 0 ? r[k] * m->weight_k[k] / tot : 1.0 / nz);
+        score[k] += R3t[ext * n + ext] * (stot > 0 ? share[k] / stot
+                                          : tot > 0 ? r[k] * m->weight_k[k] / tot : 1.0 / nz);
     *lamc = lam[n - 1];
 }
 
