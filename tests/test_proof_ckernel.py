@@ -131,3 +131,20 @@ def test_search_with_the_kernel_proves_what_numpy_proves(panda_M):
         out.append(res)
     assert abs(out[0].proven - out[1].proven) <= 2e-4 * out[1].proven
     assert abs(out[0].attained - out[1].attained) <= 2e-4 * out[1].attained
+
+
+def test_batched_split_choice_is_the_scalar_one():
+    """The search picks the split coordinates of a round's boxes in one call (_split_coordinates): the same
+    choice as _split_coordinate box by box, with NaN/inf scores, no positive score and unsplittable widths."""
+    from elgen.proof.branch_bound import _split_coordinate, _split_coordinates
+    rng = np.random.default_rng(0)
+    full = np.array([1.0, 2.0, 0.0, 3.0])
+    for _ in range(300):
+        lo = rng.uniform(-1, 1, (6, 4))
+        hi = lo + rng.choice([0.0, 1e-14, 0.1, 1.0], (6, 4))
+        sc = rng.choice([0.0, -1.0, 1.0, np.nan, np.inf, 2.0], (6, 4)) * rng.uniform(0, 1, (6, 4))
+        ks = _split_coordinates(lo, hi, sc, full)
+        for i in range(6):
+            k = _split_coordinate(lo[i], hi[i], sc[i], full)
+            assert ks[i] == (-1 if k is None else k)
+    assert list(_split_coordinates(np.zeros((2, 0)), np.zeros((2, 0)), np.zeros((2, 0)), np.zeros(0))) == [-1, -1]

@@ -77,6 +77,23 @@ def _split_coordinate(lo, hi, score, full) -> int | None:
     return int(np.argmax(s))
 
 
+def _split_coordinates(lo: np.ndarray, hi: np.ndarray, score: np.ndarray, full: np.ndarray) -> np.ndarray:
+    """_split_coordinate for a batch of boxes (b x nz each) at once; −1 where none can be split."""
+    b, nz = lo.shape
+    if nz == 0:
+        return np.full(b, -1, dtype=np.int64)
+    width = hi - lo
+    splittable = width > MIN_WIDTH * np.maximum(full, 1.0)[None, :]
+    score = np.asarray(score, float).reshape(b, nz)
+    s = np.where(splittable, np.nan_to_num(score, nan=np.inf, posinf=np.inf), -1.0)
+    none_pos = ~np.any(s > 0, axis=1)
+    if none_pos.any():
+        s[none_pos] = np.where(splittable[none_pos], width[none_pos], -1.0)
+    k = np.argmax(s, axis=1)
+    k[~splittable.any(axis=1)] = -1
+    return k
+
+
 def _stopped(top: float, best_val: float, tol: float, now: float, deadline: float, n: int, max_boxes: int):
     """Why the search ends here (converged, budget, box_limit), or None to go on."""
     if top <= best_val + tol:
@@ -196,9 +213,11 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
         ub = np.where(np.isnan(ub), np.inf, ub)
         return np.minimum(ub, caps), score
 
-    def record(ub, lo, hi, sc, counter):
-        k = _split_coordinate(lo, hi, sc, full)
-        return (-float(ub), counter, -1 if k is None else k, np.concatenate([lo, hi]).tobytes())
+    def record(ub, lo, hi, sc, counter, k=None):
+        if k is None:
+            k = _split_coordinate(lo, hi, sc, full)
+            k = -1 if k is None else k
+        return (-float(ub), counter, int(k), np.concatenate([lo, hi]).tobytes())
 
     n = 0
     try:
@@ -240,13 +259,15 @@ def maximise_batched(problem: BatchProblem, *, budget: float, rel_tol: float = 1
                     los.append(clo)
                     his.append(chi)
                     caps.append(-neg_ub)
-            cub, cscore = visit(np.array(los), np.array(his), np.array(caps))
+            los, his = np.array(los), np.array(his)
+            cub, cscore = visit(los, his, np.array(caps))
+            ks = _split_coordinates(los, his, cscore, full)
             settled = best_val + max(rel_tol * abs(best_val), abs_tol)     # non-decreasing as best_val grows
             for j in range(len(los)):
                 if cub[j] <= settled:                  # it can never be split again: keep only its bound
                     pruned = max(pruned, float(cub[j]))
                     continue
-                heapq.heappush(heap, record(cub[j], los[j], his[j], cscore[j], counter))
+                heapq.heappush(heap, record(cub[j], los[j], his[j], cscore[j], counter, ks[j]))
                 counter += 1
             n += len(los)
             open_max = max(open_max, len(heap))
