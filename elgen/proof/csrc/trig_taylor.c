@@ -175,8 +175,15 @@ static double collatz(int n, const double *Ud, const double *O) {
     return out;
 }
 
+/* AVX2 where the CPU has it (the same operations lane by lane, no FMA: -ffp-contract=off), chosen at load time */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define WIDE __attribute__((target_clones("avx2", "default")))
+#else
+#define WIDE
+#endif
+
 /* the centre data of a chunk of boxes: acc (nb x ne x (1 + nz + np)): value, gradient, Hessian (upper pairs) */
-static void series(const model *m, int nb, const double *tabr, const double *tabi, double *acc,
+WIDE static void series(const model *m, int nb, const double *tabr, const double *tabi, double *acc,
                    double (*pr)[KMAX][NB], double (*pim)[KMAX][NB]) {
     int nz = m->nz, stride = 2 * m->D + 1, ns = 1 + nz + m->np;
     int off = 0, koff = 0;
@@ -237,7 +244,7 @@ static void series(const model *m, int nb, const double *tabr, const double *tab
 }
 
 /* one box: its centre data (value, gradient, Hessian per entry) -> ub, score (nz), λ_max(H(c)) */
-static void box(const model *m, const double *r, const double *acc, double *ub, double *score, double *lamc) {
+WIDE static void box(const model *m, const double *r, const double *acc, double *ub, double *score, double *lamc) {
     int n = m->n, nz = m->nz, ne = m->ne, np = m->np, ns = 1 + nz + np, nn = n * n;
     double Hc[NMAX * NMAX], A[NMAX * NMAX], V[NMAX * NMAX], lam[NMAX], flat[PMAX];
     double B0[NMAX * NMAX], X[NMAX * NMAX];
