@@ -20,6 +20,10 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import shlex
+import shutil
+import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -46,21 +50,41 @@ class _Model(ctypes.Structure):
                 ("const_rad", _D), ("weight_k", _D), ("infl", ctypes.c_double)]
 
 
+def _compiler() -> tuple[list[str], str]:
+    """$CC (split like a shell would) or gcc, and the first line of its --version (part of the library's key).
+    The same rule as elgen.codegen.compiler, which this layer does not import."""
+    command = shlex.split(os.environ.get("CC", "") or "gcc")
+    if not command or shutil.which(command[0]) is None:
+        raise OSError(f"C compiler {command[0] if command else '$CC'!r} not found")
+    out = subprocess.run([*command, "--version"], capture_output=True, text=True, timeout=60)
+    lines = (out.stdout or out.stderr).strip().splitlines()
+    return command, lines[0] if lines else "unknown"
+
+
+def _roots() -> list[Path]:
+    """<codegen root>/.proof-kernels ($ELGEN_CODEGEN_DIR, else ./codegen_out, as elgen.codegen.cache), then the
+    per-user temp folder."""
+    root = Path(os.environ.get("ELGEN_CODEGEN_DIR") or "codegen_out").expanduser().resolve()
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return [root / ".proof-kernels", Path(tempfile.gettempdir()) / f"elgen-codegen-{uid}" / ".proof-kernels"]
+
+
 def _build() -> str:
-    from ..codegen.cache import fallback_root, root_folder
-    from ..codegen.compiler import find_compiler
-    comp = find_compiler()
+    command, version = _compiler()
     text = SOURCE.read_bytes()
-    key = hashlib.sha256(text + repr((comp.command, comp.version, FLAGS)).encode()).hexdigest()[:16]
-    for root in (root_folder(), fallback_root()):
-        folder = root / ".proof-kernels" / key
+    key = hashlib.sha256(text + repr((tuple(command), version, FLAGS)).encode()).hexdigest()[:16]
+    for root in _roots():
+        folder = root / key
         lib = folder / "libtrig_taylor.so"
         if lib.is_file():
             return str(lib)
         try:
             folder.mkdir(parents=True, exist_ok=True)
             tmp = folder / f".tmp-{os.getpid()}.so"
-            comp._run([*comp.command, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], str(folder))
+            proc = subprocess.run([*command, *FLAGS, "-o", str(tmp), str(SOURCE), "-lm"], cwd=str(folder),
+                                  capture_output=True, text=True, timeout=600)
+            if proc.returncode != 0:
+                raise RuntimeError(f"the C compiler failed (exit {proc.returncode}): {(proc.stdout + proc.stderr).strip()}")
             os.replace(tmp, lib)
             return str(lib)
         except OSError:
