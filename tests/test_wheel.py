@@ -94,6 +94,7 @@ def test_wheel_installs_and_runs_outside_the_source_tree(tmp_path, codegen_dir):
     shipped = {f"elgen/data/{p.relative_to(SPECS).as_posix()}" for p in SPECS.rglob("*") if p.is_file()}
     assert shipped <= names, sorted(shipped - names)             # all of specs/, no per-file list
     assert "elgen/codegen/csrc/elgen_driver.c" in names
+    assert "elgen/proof/csrc/trig_taylor.c" in names             # the proof kernel builds from the installed source
 
     py = _venv(tmp_path / "venv", env)
     _run([py, "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--ignore-installed", whl], tmp_path, env)
