@@ -148,3 +148,16 @@ def test_batched_split_choice_is_the_scalar_one():
             k = _split_coordinate(lo[i], hi[i], sc[i], full)
             assert ks[i] == (-1 if k is None else k)
     assert list(_split_coordinates(np.zeros((2, 0)), np.zeros((2, 0)), np.zeros((2, 0)), np.zeros(0))) == [-1, -1]
+
+
+def test_kernel_gives_no_finite_bound_on_a_nan_or_infinite_box(panda_M):
+    """A NaN or infinite half-width (or centre) yields +inf, never a finite number that skipped the NaN."""
+    b, H = panda_M
+    z = 0.5 * (b.lo[H.dep] + b.hi[H.dep])
+    c = np.stack([z, z, z])
+    r = np.full((3, H.nz), 0.1)
+    r[0, 2] = np.inf
+    r[1, 4] = np.nan
+    c[2, 1] = np.nan
+    ub = H.kernel.taylor(c, r)[0]
+    assert np.all(ub == np.inf)

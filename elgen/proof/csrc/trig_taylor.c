@@ -325,7 +325,11 @@ WIDE static void box(const model *m, const double *r, const double *acc, double 
         double inc3 = one + cross + R3t[i * n + i], inc0 = R0t[i * n + i];
         Ud[i] = B0[i * n + i] + fmin(inc3, inc0) + eps_tr;
     }
-    double lamB = fmin(compression(n, Ud, O), collatz(n, Ud, O));
+    /* a NaN or infinity anywhere (fmin and the comparisons below would skip a NaN): no finite bound */
+    int finite = isfinite(eps_tr);
+    for (int i = 0; i < n && finite; i++) finite = isfinite(Ud[i]);
+    for (int i = 0; i < nn && finite; i++) finite = isfinite(O[i]);
+    double lamB = finite ? fmin(compression(n, Ud, O), collatz(n, Ud, O)) : INFINITY;
     double scale = 0, osum = 0;
     for (int i = 0; i < n; i++) if (fabs(Ud[i]) > scale) scale = fabs(Ud[i]);
     for (int i = 0; i < nn; i++) osum += O[i];
