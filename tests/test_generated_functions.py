@@ -1,6 +1,8 @@
 """Every generated C function equals an independent NumPy evaluation of the paper's formulas."""
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,8 @@ CASES = [(c, t) for c in BASE for t in ("mixed", "state", "time")]
 def close(a, b, what):
     a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
     err = np.linalg.norm(a - b)
-    assert err <= RTOL * max(np.linalg.norm(b), 1e-300) or err < 1e-300, f"{what}: |C - NumPy| = {err:.3e}, " \
+    # a trigger value is a difference of O(1) terms: its rounding is relative to them, not to the value
+    assert err <= RTOL * max(np.linalg.norm(b), 1e-3), f"{what}: |C - NumPy| = {err:.3e}, " \
                                                                           f"|NumPy| = {np.linalg.norm(b):.3e}"
 
 
@@ -57,7 +60,7 @@ def test_agent_functions_match_paper_formulas(builds, controller, trigger):
     lay = b.layout
     assert lay["controller"] == controller and lay["trigger"] == trigger
     f = {name: b.function(name) for name in ("rhs", "hold", "trigger", "errors", "lyapunov")}
-    rng = np.random.default_rng(hash((controller, trigger)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{controller}-{trigger}".encode()))   # hash() of str varies per process
     p, r = 2, 5
     for _ in range(25):
         par = np.array([rng.uniform(0.5, 3), rng.uniform(0.5, 3), rng.uniform(0.5, 2), rng.uniform(0.5, 2),
