@@ -110,9 +110,15 @@ def _collatz(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
     return out
 
 
+def comparison_bound(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
+    """λ_max bound of K = diag(Ud) + O (non-negative off-diagonal): the better of the 2 x 2 compression and
+    Collatz–Wielandt bounds (not yet widened by the rounding of forming Ud and O)."""
+    return np.minimum(_compression(Ud, O), _collatz(Ud, O))
+
+
 def _sub_bound(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
     """λ_max bound of the comparison matrix (the better of compression and Collatz–Wielandt), rounded up."""
-    v = np.minimum(_compression(Ud, O), _collatz(Ud, O))
+    v = comparison_bound(Ud, O)
     scale = np.abs(Ud).max(axis=1) + O.sum(axis=(1, 2))
     return _up(v + _gamma(4 * Ud.shape[1] + 8) * scale)
 

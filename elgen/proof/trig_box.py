@@ -28,13 +28,11 @@ final formula get an absolute margin of 64 n² u times the magnitudes they combi
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import scipy.sparse as sps
 from flint import arb, ctx, fmpq
 
-from .local_eig import Layout, lambda_max_bound
+from .local_eig import Layout, _up, comparison_bound, lambda_max_bound
 from .trig_expand import TermExpansion, magnitudes, radii
 
 U = 2.0 ** -53
@@ -340,7 +338,7 @@ class TrigMatrix:
         Ud = B0d + np.minimum(inc3, inc0) + eps_tr[:, None]
         O = np.abs(B0) + np.minimum(off, R0t) + eps_tr[:, None, None]
         O[:, diag_idx, diag_idx] = 0.0
-        lamB = np.minimum(_compression(Ud, O), _collatz(Ud, O))
+        lamB = comparison_bound(Ud, O)
         scale = np.abs(Ud).max(axis=1) + O.sum(axis=(1, 2))
         lamB = _up(lamB + 64 * n * n * U * scale)
         F = Vt @ V - np.eye(n)
@@ -361,41 +359,3 @@ class TrigMatrix:
         s_rem = R3t[:, ext, ext][:, None] * np.where(tot > 0, share / np.where(tot > 0, tot, 1), 1.0 / max(nz, 1))
         score = s_lin + s_quad + s_rem
         return ub, score, c, lam[:, -1]
-
-
-def _up(v: np.ndarray) -> np.ndarray:
-    """v moved up past the rounding of the operation that produced it (either sign)."""
-    return v + np.abs(v) * (4 * U) + TINY
-
-
-def _compression(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
-    """Best 2 x 2 compression bound over the splits S = {last k indices} (eigh sorts ascending):
-    ½(a + d) + √(¼(a − d)² + β²), a, d Gershgorin bounds of the blocks, β the coupling's Frobenius norm."""
-    b, n = Ud.shape
-    best = np.full(b, np.inf)
-    for k in range(1, n + 1):
-        S, R = list(range(n - k, n)), list(range(n - k))
-        a = (Ud[:, S] + O[:, S][:, :, S].sum(axis=2)).max(axis=1)
-        if R:
-            d = (Ud[:, R] + O[:, R][:, :, R].sum(axis=2)).max(axis=1)
-            beta2 = (O[:, S][:, :, R] ** 2).sum(axis=(1, 2))
-            v = 0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + beta2)
-        else:
-            v = a
-        best = np.minimum(best, v)
-    return best
-
-
-def _collatz(Ud: np.ndarray, O: np.ndarray) -> np.ndarray:
-    """λ_max(K) <= max_i (Kx)_i / x_i for x > 0 (Collatz–Wielandt; K = diag(Ud) + O has non-negative
-    off-diagonal entries, so K + sI is non-negative), x the float Perron vector of K."""
-    n = Ud.shape[1]
-    K = O.copy()
-    K[:, np.arange(n), np.arange(n)] = Ud
-    if not np.all(np.isfinite(K)):
-        return np.full(K.shape[0], np.inf)
-    _, vec = np.linalg.eigh(K)
-    x = np.abs(vec[:, :, -1]) + 1e-3 / math.sqrt(n)
-    Kx = (K @ x[:, :, None])[:, :, 0]
-    err = 2 * (n + 2) * U * (np.abs(K) @ x[:, :, None])[:, :, 0]      # the float product's rounding
-    return _up((Kx + err) / x).max(axis=1)

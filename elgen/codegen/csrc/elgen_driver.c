@@ -1048,6 +1048,12 @@ static void grow(casadi_int* size, casadi_int need) {
   if (need > *size) *size = need;
 }
 
+/* period is not m h for a whole m >= 1 (up to the rounding of the division) */
+static int off_the_step(double period, double h) {
+  double m = period / h;
+  return fabs(m - nearbyint(m)) > 1e-9 * fmax(1.0, m) || nearbyint(m) < 1.0;
+}
+
 static int check_problem(const elgen_problem* pb, elgen_result* res) {
 #if ELGEN_MIXED
   elgen_int tnx = 0, tnpar = 0, tnk = 0;
@@ -1117,8 +1123,7 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
       return ELGEN_BAD_INPUT;
     }
     if (pb->method == ELGEN_RK4) {
-      double m = pb->sense_period / pb->h;
-      if (fabs(m - nearbyint(m)) > 1e-9 * fmax(1.0, m) || nearbyint(m) < 1.0) {
+      if (off_the_step(pb->sense_period, pb->h)) {
         snprintf(res->message, sizeof res->message, "sense_period %.9g is not a multiple of the rk4 step %.9g",
                  pb->sense_period, pb->h);
         res->status = ELGEN_BAD_INPUT;
@@ -1132,8 +1137,7 @@ static int check_problem(const elgen_problem* pb, elgen_result* res) {
     }
   }
   if (pb->method == ELGEN_RK4 && pb->trigger_period > 0.0) {
-    double m = pb->trigger_period / pb->h;
-    if (fabs(m - nearbyint(m)) > 1e-9 * fmax(1.0, m) || nearbyint(m) < 1.0) {
+    if (off_the_step(pb->trigger_period, pb->h)) {
       snprintf(res->message, sizeof res->message, "trigger_period %.9g is not a multiple of the rk4 step %.9g",
                pb->trigger_period, pb->h);
       res->status = ELGEN_BAD_INPUT;
