@@ -16,8 +16,10 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not 
 
 
 @pytest.fixture(scope="module")
-def build():
-    return elgen.codegen(elgen.load_spec(PAPER / "sim3_adaptive.toml"))
+def build(tmp_path_factory):
+    # its own folder: a shared cache entry of this structure may hold another spec's example_data.h, which
+    # driver_check runs (the numbers are not part of the build's hash)
+    return elgen.codegen(elgen.load_spec(PAPER / "sim3_adaptive.toml"), out=tmp_path_factory.mktemp("c_warnings"))
 
 
 def _cc(build, source, flags):
