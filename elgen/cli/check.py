@@ -61,6 +61,8 @@ def _how(method: str) -> str:
         return "structure"
     if "Christoffel" in method:
         return "Christoffel tensor of M"
+    if "lifted relaxation" in method:
+        return "lifted relaxation (SDP multiplier)"
     if "trigonometric" in method:
         return "trigonometric form"
     return "affine forms"

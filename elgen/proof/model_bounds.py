@@ -248,13 +248,16 @@ class AgentBounds:
             return (-float(lam[0]) if name == "k_m" else float(lam[-1])), None
         if name == "k_g":
             return float(np.linalg.norm(np.array(self.f_g(q), float))), None
+        v, d = tensor_norm(self.c_slices(q))
+        return v, d
+
+    def c_slices(self, q: np.ndarray) -> np.ndarray:
+        """C_j(q) stacked (p x p x p, C(q, d) = Σ_j d_j C_j(q)) in floats."""
         if self._f_Cj is None:
             m = self.model
             self._f_Cj = ca.Function("Cjf", [m.q_sx], [ca.densify(ca.jacobian(ca.vec(self.C), m.dq_sx))])
         J = np.array(self._f_Cj(q), float)                      # vec(C) x p, column-major vec
-        Cj = np.stack([J[:, j].reshape(self.p, self.p, order="F") for j in range(self.p)])
-        v, d = tensor_norm(Cj)
-        return v, d
+        return np.stack([J[:, j].reshape(self.p, self.p, order="F") for j in range(self.p)])
 
     def in_box(self, q: np.ndarray) -> np.ndarray | None:
         """q as a point of the proof's box (full-turn coordinates wrapped into it), or None if outside."""
@@ -307,6 +310,11 @@ CHRISTOFFEL_METHOD = ("branch-and-bound on the Christoffel tensor of M's exact t
 CHRISTOFFEL_ORDER = 3     # the tensor's expansion order on boxes (M's is one more)
 CHRISTOFFEL_DEFECT = 1e-9 # a C within this (relative to Σ|M's coefficients|) of M's Christoffel form takes that path
 UNFOLDING_TOL = 1e-3
+LIFTED_SHARE = 0.6        # k_C: the part of its budget the lifted relaxation may use (the unfolding gets the rest)
+LIFTED_ENOUGH = 0.01      # ... and the unfolding is not searched when the lifted bound is within 1 % of k_C attained
+LIFTED_SAMPLES = 256      # random configurations among which the multiplier's point is sought
+LIFTED_METHOD = ("branch-and-bound on the exact trigonometric form of K R Kᵀ, the lifted relaxation with an SDP "
+                 "multiplier (elgen.proof.lifted: k_C² <= m λ_max(K R Kᵀ))")
 SMALL_EXACT_DIM = 4       # k_C: the exact search over q and the q̇ direction is also run up to this many variables
 
 
@@ -342,10 +350,54 @@ def _sqrt_up(x: float) -> float:
     return float_up(arb(max(float(x), 0.0)).sqrt()) if math.isfinite(x) else math.inf
 
 
-def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress, jobs: int = 1):
+def _worst_c_point(bnd: "AgentBounds", cands: list, samples: int = LIFTED_SAMPLES) -> np.ndarray:
+    """A q near the largest ‖C(q, d)w‖ over unit d, w: the best of ``cands`` and of random samples in the box
+    (a fixed seed), polished by Nelder–Mead (the lifted relaxation's multiplier is chosen there)."""
+    from scipy.optimize import minimize
+    rng = np.random.default_rng(0)
+    pts = list(cands) + list(rng.uniform(bnd.lo, bnd.hi, size=(samples, bnd.p)))
+    fast = lambda q: tensor_norm(bnd.c_slices(q), starts=2, iters=40)[0]
+    q0 = max(pts, key=fast)
+    res = minimize(lambda q: -fast(np.clip(q, bnd.lo, bnd.hi)), q0, method="Nelder-Mead",
+                   options={"maxiter": 60 * bnd.p, "xatol": 1e-6, "fatol": 1e-9})
+    q1 = np.clip(res.x, bnd.lo, bnd.hi)
+    return q1 if fast(q1) >= fast(q0) else q0
+
+
+def _lifted_search(bnd: "AgentBounds", H, share: float, cands: list, tol: float, progress, jobs: int):
+    """k_C² by the lifted relaxation (elgen.proof.lifted): (SearchResult in k_C² units, [the multiplier's point,
+    the point the search ended at], the Multiplier), or None when the SDP or the proof of m fails. The search maximises λ_max(K R Kᵀ) and its
+    proven bound is multiplied by m (rounded up)."""
+    from . import lifted
+    t0 = time.perf_counter()
+    q_star = _worst_c_point(bnd, cands)
+    mult = lifted.find_multiplier(bnd.c_slices(q_star))
+    if mult is None:
+        return None
+    W = bnd.trig.weighted(mult.R)
+    if list(W.dep) != list(H.dep):
+        return None
+    left = max(share - (time.perf_counter() - t0), 1e-3)
+    if progress:
+        progress(f"proving k_C by the lifted relaxation (multiplier at the worst point found, m = {mult.m:.6g}, "
+                 f"{W.T} terms, budget {left:.3g} s)")
+    z = q_star[W.dep]
+    res = maximise_batched(_TrigProblem(W, bnd.lo[W.dep], bnd.hi[W.dep]), budget=left, rel_tol=tol,
+                           seeds=[(float(np.linalg.eigvalsh(W.value(z[None])[0])[-1]), z)], jobs=jobs)
+    scale = lambda x: float_up(arb(mult.m) * arb(x)) if math.isfinite(x) else math.inf
+    out = SearchResult(attained=mult.m * res.attained, point=res.point, proven=scale(res.proven), boxes=res.boxes,
+                       seconds=time.perf_counter() - t0, status=res.status, worst_box=res.worst_box,
+                       peak_mb=res.peak_mb, open_max=res.open_max, jobs=res.jobs)
+    return out, [q_star, bnd.full_q(list(W.dep), res.point)], mult
+
+
+def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress, jobs: int = 1,
+                 lifted: bool = True):
     """The bound from the exact trigonometric form (elgen.proof.trig_forms; for k_C, when C's unfolding is
     too large, the Christoffel tensor of M's form, elgen.proof.christoffel), or None when there is none.
-    Returns (SearchResult in the bound's own units, k_m negated; dep; variable names; method)."""
+    ``lifted``: for k_C, also the lifted relaxation (elgen.proof.lifted; not for small agents, whose exact search
+    over q and the direction of q̇ follows). Returns (SearchResult in the bound's own units, k_m negated; dep;
+    variable names; method)."""
     t0 = time.perf_counter()
     H = bnd.trig.matrix(name)
     method = TRIG_METHOD[name]
@@ -380,9 +432,33 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
         cands.append(q_est)
     # k_C: the unfolding's own maximum is refined to UNFOLDING_TOL only (it exceeds k_C by more than that)
     tol = max(rel_tol, UNFOLDING_TOL) if name == "k_C" else rel_tol
-    res = maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs)
+    lift = None
+    if lifted and name == "k_C" and H is not None:        # the lifted relaxation first, the unfolding with what it leaves
+        t1 = time.perf_counter()
+        lift = _lifted_search(bnd, H, share * LIFTED_SHARE, cands, tol, progress, jobs)
+        share = max(share - (time.perf_counter() - t1), 1e-3)
+    enough = False                              # the lifted bound is so close that the unfolding cannot matter
+    if lift is not None:
+        cands.extend(lift[1])
+        best_v = max(bnd.true_value(name, q)[0] for q in cands)
+        enough = lift[0].status == "converged" and _sqrt_up(lift[0].proven) <= (1 + LIFTED_ENOUGH) * best_v
+    res = (SearchResult(attained=-math.inf, point=lift[0].point, proven=math.inf, boxes=0, seconds=0.0,
+                        status="converged") if enough else
+           maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs))
     if H is not None and H.refines and res.boxes > REFINE_AFTER:
         method = method_refined
+    if lift is not None:
+        lres, _, mult = lift
+        if lres.proven < res.proven:
+            method = f"{LIFTED_METHOD} (m = {mult.m:.6g}, fixed at the worst point found)" + (
+                "" if enough else f"; the unfolding Σ_j C_jᵀC_j gave {_sqrt_up(res.proven):.6g}")
+            res = SearchResult(attained=lres.attained, point=lres.point, proven=lres.proven,
+                               boxes=lres.boxes + res.boxes, seconds=lres.seconds + res.seconds, status=lres.status,
+                               worst_box=lres.worst_box, peak_mb=max(lres.peak_mb, res.peak_mb),
+                               open_max=max(lres.open_max, res.open_max), jobs=max(lres.jobs, res.jobs))
+        else:
+            res.boxes += lres.boxes
+            res.seconds += lres.seconds
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven
     if delta:
@@ -399,7 +475,7 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
         z = np.concatenate([z, angles_of(d)])
     status = res.status
     if name == "k_C" and status == "converged" and (proven - v) > rel_tol * abs(v):
-        status = "relaxation"              # the unfolding's maximum is proven; the rest of the gap is the relaxation's
+        status = "relaxation"              # the relaxation's maximum is proven; the rest of the gap is the relaxation's
     return SearchResult(attained=v, point=z, proven=proven, boxes=res.boxes, seconds=res.seconds,
                         status=status, worst_box=res.worst_box, peak_mb=res.peak_mb, open_max=res.open_max,
                         jobs=res.jobs), dep, vnames, method
@@ -447,7 +523,8 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
         est = None if estimates is None else estimates.get(name)
         t0 = time.perf_counter()
         exact_too = name == "k_C" and len(_dependent(bnd.C, bnd.model.q_sx)) + bnd.p - 1 <= SMALL_EXACT_DIM
-        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress, jobs)
+        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress, jobs,
+                            lifted=not exact_too)
         if trig is not None:
             res, dep, vnames, methods[name] = trig
             if res.gap <= rel_tol or not exact_too:

@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .trig_box import TrigMatrix
-from .trigpoly import NotTrig, _Laurent, laurent_outputs, series_add, series_of
+from .trigpoly import NotTrig, _Laurent, _q, laurent_outputs, series_add, series_of
 
 MAX_TERMS = 400_000        # exact series larger than this are left to the general interval evaluation
 MAX_TERMS_C = 60_000       # C's series: Σ_j C_jᵀC_j has up to the square of its terms per entry
@@ -49,6 +49,55 @@ class TrigForms:
             self._cache["_mc"] = (w, outs[0], outs[1])
         return self._cache["_mc"]
 
+    def c_slices(self):
+        """(walker, Cj) with Cj[j][i + p k] the Laurent form of (C_j)_ik, C(q, q̇) = Σ_j q̇_j C_j(q); raises NotTrig
+        when C is not linear and homogeneous in q̇ or its series is too large for forming products of it."""
+        if "_cj" in self._cache:
+            return self._cache["_cj"]
+        p = self.p
+        w, _, outs = self.mc_walk()
+        size = sum(len(v.A) + len(v.B) for v in outs)    # >= its number of terms: checked before converting it
+        if size > 2 * MAX_TERMS_C:
+            raise NotTrig(f"C's exact series has about {size // 2} terms or more, more than {MAX_TERMS_C} for "
+                          "forming Σ_j C_jᵀC_j")
+        for v in outs:                                   # C must be linear and homogeneous in q̇
+            for (_, e) in series_of(v, w.p):
+                if sum(e) != 1:
+                    raise NotTrig("C(q, dq) is not linear and homogeneous in dq")
+        total = sum(len(series_of(v, w.p)) for v in outs)
+        if total > MAX_TERMS_C:
+            raise NotTrig(f"C's exact series has {total} terms, more than {MAX_TERMS_C} for forming Σ_j C_jᵀC_j")
+        Cj = [[_Laurent(v.A.derivative(w.p + j), v.B.derivative(w.p + j), v.shift) for v in outs] for j in range(p)]
+        self._cache["_cj"] = (w, Cj)
+        return w, Cj
+
+    def weighted(self, R: np.ndarray) -> TrigMatrix:
+        """K(q) R K(q)ᵀ (p x p) for a symmetric p² x p² R of floats (taken exactly), K the unfolding of C with
+        K_{i,(j,k)} = (C_j)_ik (elgen.proof.lifted): Y_la = Σ_b R_ab K_lb, then (K R Kᵀ)_il = Σ_a K_ia Y_la."""
+        w, Cj = self.c_slices()
+        p = self.p
+        N = p * p
+        K = [[Cj[a // p][i + p * (a % p)] for a in range(N)] for i in range(p)]
+        Rq = [[_q(float(R[a, b])) for b in range(N)] for a in range(N)]
+        Y = []
+        for l in range(p):
+            row = []
+            for a in range(N):
+                acc = w.const(0)
+                for b in range(N):
+                    if Rq[a][b] != 0:
+                        acc = w.add(acc, w.scale(K[l][b], Rq[a][b]))
+                row.append(acc)
+            Y.append(row)
+        ent = {}
+        for l in range(p):
+            for i in range(l + 1):
+                acc = w.const(0)
+                for a in range(N):
+                    acc = w.add(acc, w.mul(K[i][a], Y[l][a]))
+                ent[(i, l)] = series_of(acc, w.p)
+        return TrigMatrix(p, ent, p)
+
     def _series(self, expr: ca.SX, inputs, poly=()):
         w, outs = laurent_outputs(ca.Function("F", inputs, [ca.densify(ca.vec(expr))]), 0, poly)
         return w, outs[0]
@@ -75,19 +124,7 @@ class TrigForms:
             for v in outs:
                 acc = w.add(acc, w.mul(v, v))
             return TrigMatrix(1, {(0, 0): series_of(acc, w.p)}, p)
-        w, _, outs = self.mc_walk()
-        size = sum(len(v.A) + len(v.B) for v in outs)    # >= its number of terms: checked before converting it
-        if size > 2 * MAX_TERMS_C:
-            raise NotTrig(f"C's exact series has about {size // 2} terms or more, more than {MAX_TERMS_C} for "
-                          "forming Σ_j C_jᵀC_j")
-        for v in outs:                                   # C must be linear and homogeneous in q̇
-            for (_, e) in series_of(v, w.p):
-                if sum(e) != 1:
-                    raise NotTrig("C(q, dq) is not linear and homogeneous in dq")
-        total = sum(len(series_of(v, w.p)) for v in outs)
-        if total > MAX_TERMS_C:
-            raise NotTrig(f"C's exact series has {total} terms, more than {MAX_TERMS_C} for forming Σ_j C_jᵀC_j")
-        Cj = [[_Laurent(v.A.derivative(w.p + j), v.B.derivative(w.p + j), v.shift) for v in outs] for j in range(p)]
+        w, Cj = self.c_slices()
         ent = {}
         for l in range(p):
             for k in range(l + 1):
