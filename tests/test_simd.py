@@ -2,6 +2,7 @@
 lanes gives the scalar fast path's runs bit for bit, for every operation a closed loop or trigger may hold."""
 from __future__ import annotations
 
+import importlib
 import platform
 import shutil
 import subprocess
@@ -113,6 +114,45 @@ def test_build_and_summary_say_which_form(tmp_path):
     general = elgen.simulate(spec, build=elgen.codegen(spec, specialize=False), t_end=0.05)
     assert general.summary["execution"]["form"] == "general"
     assert elgen.codegen(spec, specialize=False).meta["fast_path"].get("simd") is None
+
+
+def test_big_kernels_are_built_for_the_cpus_widest_set_only(monkeypatch):
+    from elgen.codegen import simd
+    small, big = simd.O2_INSTRUCTIONS, simd.O2_INSTRUCTIONS + 1
+    for have, want in (({"avx512", "avx2"}, ("avx512",)), ({"avx2"}, ("avx2",)), (set(), tuple(simd.ISAS)),
+                       (None, tuple(simd.ISAS))):
+        monkeypatch.setattr(simd, "cpu_isas", lambda have=have: have)
+        assert simd.build_isas(big) == want
+        assert simd.build_isas(small) == tuple(simd.ISAS)               # small units: every set, for any CPU
+    monkeypatch.undo()
+    real = simd.cpu_isas()
+    assert real is None or real == {i for i, f in (("avx512", AVX512), ("avx2", AVX2)) if f}
+
+
+@pytest.mark.skipif(not FORMS, reason="the CPU has no AVX2")
+def test_a_build_without_a_unit_runs_what_it_has_and_the_same_run(monkeypatch, tmp_path):
+    """A build with one instruction set's unit only (as a big agent's): asking for the other gives the scalar
+    fast path and says why, the one built runs where the CPU has it, and every run is the scalar run bit for bit."""
+    build_mod = importlib.import_module("elgen.codegen.build")
+    only = "avx512" if AVX512 else "avx2"
+    other = "avx2" if only == "avx512" else "avx512"
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml")
+    full = elgen.codegen(spec, out=tmp_path / "full")
+    monkeypatch.setattr(build_mod, "build_isas", lambda size: (only,))
+    b = elgen.codegen(spec, out=tmp_path / "one")
+    assert list(b.meta["fast_path"]["simd"]["isas"]) == [only] and b.hash != full.hash
+    assert (b.folder / f"elgen_simd_{only}.c").is_file() and not (b.folder / f"elgen_simd_{other}.c").exists()
+    off = elgen.simulate(spec, build=b, t_end=0.3, simd="off")
+    runs = {f: elgen.simulate(spec, build=b, t_end=0.3, simd=f) for f in ("auto", "avx2")}
+    ex = runs["auto"].summary["execution"]
+    assert (ex["form"], ex["simd_isa"]) == ("simd", only)
+    ex2 = runs["avx2"].summary["execution"]
+    if only == "avx512":                                             # avx2 asked, only the AVX-512 unit built
+        assert ex2["form"] == "fast" and "compiled for" in ex2["note"], ex2
+    else:
+        assert (ex2["form"], ex2["simd_isa"]) == ("simd", "avx2")
+    for r in runs.values():
+        same_run(off, r)
 
 
 def test_environment_turns_it_off(monkeypatch):

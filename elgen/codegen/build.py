@@ -52,7 +52,7 @@ from .cache import DEFAULT_ROOT, ENV_ROOT, root_folder  # noqa: F401  (root_fold
 from .compiler import CFLAGS, Compiler, find_compiler, model_cflags
 from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_block, fast_functions, rhs_uses_sums,
                        structure_prefix, structures_header, work_sizes, write_sources)
-from .simd import ISAS, O2_INSTRUCTIONS, SIMD_SOURCE, NotVectorizable, isa_flags, isa_unit, simd_source
+from .simd import ISAS, O2_INSTRUCTIONS, SIMD_SOURCE, NotVectorizable, build_isas, isa_flags, isa_unit, simd_source
 
 CSRC_FILES = ("elgen_api.h", "elgen_driver.c", "elgen_driver_simd.c", "elgen_driver_threads.c",
               "elgen_driver_threads_dopri5.c", "elgen_controller.h",
@@ -113,10 +113,11 @@ def _csrc(name: str) -> str:
     return resources.files("elgen.codegen").joinpath("csrc", name).read_text(encoding="utf-8")
 
 
-def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = "", simd_c: str = "") -> str:
+def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = "", simd_c: str = "",
+                 simd_isas: tuple[str, ...] = tuple(ISAS)) -> str:
     h = hashlib.sha256()
     parts = {"agent_c": agent_c, "model_c": model_c, "model_cflags": list(_model_flags(compiler, model_c)),
-             "simd_c": simd_c, "simd_isas": {k: list(v[1]) for k, v in ISAS.items()} if simd_c else {},
+             "simd_c": simd_c, "simd_isas": {k: list(ISAS[k][1]) for k in simd_isas} if simd_c else {},
              "simd_o2": O2_INSTRUCTIONS,
              "layout": layout, "elgen": __version__, "casadi": ca.__version__,
              "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT,
@@ -337,8 +338,15 @@ def _simd_form(fns: list, prefixes: list[str], mixed: bool) -> tuple[str, dict]:
         text, info = simd_source(fns, prefixes, mixed)
     except NotVectorizable as exc:
         return "", {"none": str(exc)}
-    return text, {"isas": {k: {"lanes": v[0], "cflags": list(v[1])} for k, v in ISAS.items()}, "functions": info,
-                  "chosen": "at run time from the CPU (elgen_simd.h): the widest it runs, else the scalar fast path"}
+    per = info.get("structures", [info]) if isinstance(info, dict) else info
+    size = sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
+    isas = build_isas(size)
+    out = {"isas": {k: {"lanes": ISAS[k][0], "cflags": list(ISAS[k][1])} for k in isas}, "functions": info,
+           "chosen": "at run time from the CPU (elgen_simd.h): the widest it runs, else the scalar fast path"}
+    if len(isas) < len(ISAS):
+        out["built_for"] = (f"kernels of {size} instructions (more than {O2_INSTRUCTIONS}): only the widest "
+                            "instruction set this CPU runs is compiled")
+    return text, out
 
 
 def _fast_path(spec, laws, agents, specialize: bool) -> tuple[list, str, dict]:
@@ -403,7 +411,7 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
         write_sources(list(laws), agents, str(tmp), fast, fast_c)
         agent_c = (tmp / f"{AGENT_SOURCE}.c").read_text()
         model_c = (tmp / f"{MODEL_SOURCE}.c").read_text()
-        digest = content_hash(agent_c, layout, compiler, model_c, simd_c)
+        digest = content_hash(agent_c, layout, compiler, model_c, simd_c, _simd_isas(fast_info))
         sname = safe_name(spec.name)
         entry = f"{sname}-{digest}"
         meta, _ = cache.verify(root / entry, digest)
@@ -438,6 +446,11 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _simd_isas(fast_info: dict | None) -> tuple[str, ...]:
+    """The instruction sets the build's SIMD form is compiled for (build.json fast_path.simd.isas)."""
+    return tuple((fast_info or {}).get("simd", {}).get("isas", ISAS))
+
+
 def _rhs_cost(laws, fast_info: dict | None) -> int:
     """Instructions of one follower's closed loop as the driver runs it (the fast path's, else the general's; a
     mixed build: the cheapest structure's, so threads start no later than they pay)."""
@@ -462,6 +475,8 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
         per = per.get("structures", [per]) if isinstance(per, dict) else per
         mem = any(p.get("rhs", {}).get("reads_memory") for p in per)
         simd_on += f"#define ELGEN_SIMD_RHS_MEM {int(mem)}   /* a closed loop reads the event memory */\n"
+        simd_on += "".join(f"#define ELGEN_SIMD_HAVE_{isa.upper()} 1   /* elgen_simd_{isa}.c is built */\n"
+                           for isa in _simd_isas(fast_info))
         simd_on += (f"#define ELGEN_SIMD_RK4_LOCAL {int(bool(fast_info['simd'].get('functions', {}).get('rk4_by_group')))}"
                     "   /* rk4 a group at a time */\n")
     simd_on += ("/* threads (elgen_driver_threads.c), and the cost of one follower's closed loop in instructions (the\n"
@@ -480,7 +495,7 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
         per = (fast_info or {}).get("simd", {}).get("functions", {})
         per = per.get("structures", [per])
         size = sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
-        for isa in ISAS:
+        for isa in _simd_isas(fast_info):
             (tmp / f"{SIMD_SOURCE}_{isa}.c").write_text(isa_unit(isa))
             simd_units.append((f"{SIMD_SOURCE}_{isa}.c", isa_flags(tuple(compiler.cflags), isa, size)))
     simd_make = "".join(f"\t$(CC) {' '.join(fl)} -c -o {Path(u).stem}.o {u}\n" for u, fl in simd_units)

@@ -30,6 +30,14 @@ ENV_CFLAGS_EXTRA = "ELGEN_CFLAGS_EXTRA"   # more flags, after CFLAGS (e.g. the s
 CASADI_TYPES = {"casadi_int": "long long int", "casadi_real": "double"}
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
 @dataclass(frozen=True)
 class Compiler:
     command: tuple[str, ...]     # e.g. ("gcc",) or from $CC
@@ -46,33 +54,38 @@ class Compiler:
         """Compile ``sources`` into the shared library ``output``; returns the compiler's output."""
         return self._run([*self.command, *self.cflags, "-o", output, *sources, *self.ldflags], cwd)
 
-    def compile_units(self, units: list[tuple[str, tuple[str, ...]]], output: str, cwd: str) -> str:
-        """Compile each (source, cflags) to an object at the same time (one process each), then link them into
-        the shared library ``output``; returns the compilers' output."""
-        objects, procs = [], []
+    def compile_units(self, units: list[tuple[str, tuple[str, ...]]], output: str, cwd: str,
+                      jobs: int | None = None) -> str:
+        """Compile each (source, cflags) to an object, at most ``jobs`` at a time (default: the CPUs this process
+        may use) and started in the given order, so the longest unit, given first, has a core to itself; then
+        link them into the shared library ``output``; returns the compilers' output."""
+        from concurrent.futures import ThreadPoolExecutor
+        jobs = max(1, min(len(units), jobs or usable_cpus()))
+        objects, cmds = [], []
         for source, flags in units:
             obj = f"{os.path.splitext(source)[0]}.o"
-            cmd = [*self.command, *flags, "-c", "-o", obj, source]
-            try:
-                procs.append((cmd, subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                                    text=True)))
-            except FileNotFoundError:
-                raise BuildError(f"C compiler {self.command[0]!r} not found; install gcc or set CC") from None
+            cmds.append([*self.command, *flags, "-c", "-o", obj, source])
             objects.append(obj)
-        logs, failed = [], None
-        for cmd, proc in procs:
+
+        def one(cmd):
             try:
-                out, _ = proc.communicate(timeout=600)
+                proc = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                      timeout=600)
+            except FileNotFoundError:
+                return cmd, None, f"C compiler {self.command[0]!r} not found; install gcc or set CC"
             except subprocess.TimeoutExpired:
-                proc.kill()
-                out, _ = proc.communicate()
-                raise BuildError(f"the C compiler timed out after 600 s: {shlex.join(cmd)}") from None
-            logs.append(out or "")
-            if proc.returncode != 0 and failed is None:
-                failed = (cmd, proc.returncode, out or "")
-        if failed is not None:
-            cmd, code, out = failed
-            raise BuildError(f"the C compiler failed (exit {code}) in {cwd}:\n$ {shlex.join(cmd)}\n{out.strip()}")
+                return cmd, None, f"the C compiler timed out after 600 s: {shlex.join(cmd)}"
+            return cmd, proc.returncode, proc.stdout or ""
+
+        with ThreadPoolExecutor(max_workers=jobs) as pool:      # FIFO: units start in the order given
+            results = list(pool.map(one, cmds))
+        for cmd, code, out in results:
+            if code is None:
+                raise BuildError(out)
+        for cmd, code, out in results:
+            if code != 0:
+                raise BuildError(f"the C compiler failed (exit {code}) in {cwd}:\n$ {shlex.join(cmd)}\n{out.strip()}")
+        logs = [out for _, _, out in results]
         extra = [f for f in self.cflags[len(CFLAGS):] if self.cflags[:len(CFLAGS)] == CFLAGS]   # e.g. sanitizers
         link = self._run([*self.command, *extra, "-o", output, *objects, *self.ldflags], cwd)
         for obj in objects:

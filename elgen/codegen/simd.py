@@ -350,6 +350,30 @@ def simd_source(fast: list[ca.Function], prefixes: list[str], mixed: bool) -> tu
     return head + "\n".join(parts), out
 
 
+def cpu_isas() -> set[str] | None:
+    """The instruction sets of ISAS this CPU runs (from /proc/cpuinfo's flags), or None when unknown."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    return {isa for isa, cpu in (("avx512", "avx512f"), ("avx2", "avx2")) if cpu in flags}
+    except OSError:
+        pass
+    return None
+
+
+def build_isas(instructions: int) -> tuple[str, ...]:
+    """The instruction sets a build compiles its SIMD form for: all of ISAS, except that kernels of more than
+    O2_INSTRUCTIONS (a 7-joint arm's) get only the widest set this CPU runs (a unit takes about a second there;
+    the driver runs the widest set the CPU has among those built, else the scalar fast path)."""
+    if instructions <= O2_INSTRUCTIONS:
+        return tuple(ISAS)
+    have = cpu_isas()
+    native = [isa for isa in ISAS if have is not None and isa in have]   # ISAS is widest first
+    return (native[0],) if native else tuple(ISAS)
+
+
 def isa_flags(cflags: tuple[str, ...], isa: str, instructions: int) -> tuple[str, ...]:
     """The unit's flags: elgen's, -O2 instead of -O3 for big kernels, and the instruction set's."""
     base = tuple("-O2" if f == "-O3" and instructions > O2_INSTRUCTIONS else f for f in cflags)

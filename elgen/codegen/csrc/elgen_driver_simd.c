@@ -49,6 +49,8 @@ struct simd_ws {
 /* lanes the CPU runs of the build's instruction sets, at most `want` (-1: no limit) */
 static int simd_choose(int want, struct simd_ws* v) {
   __builtin_cpu_init();
+  (void)want; (void)v;
+#if ELGEN_SIMD_HAVE_AVX512
   if ((want < 0 || want >= 8) && __builtin_cpu_supports("avx512f")) {
     v->isa = "avx512"; v->rhs = elgen_simd_rhs_avx512;
     v->axpy = elgen_simd_axpy_avx512; v->final = elgen_simd_rk4_final_avx512;
@@ -61,6 +63,8 @@ static int simd_choose(int want, struct simd_ws* v) {
 #endif
     return v->lanes = 8;
   }
+#endif
+#if ELGEN_SIMD_HAVE_AVX2
   if ((want < 0 || want >= 4) && __builtin_cpu_supports("avx2")) {
     v->isa = "avx2"; v->rhs = elgen_simd_rhs_avx2;
     v->axpy = elgen_simd_axpy_avx2; v->final = elgen_simd_rk4_final_avx2;
@@ -73,6 +77,7 @@ static int simd_choose(int want, struct simd_ws* v) {
 #endif
     return v->lanes = 4;
   }
+#endif
   return 0;
 }
 
@@ -144,8 +149,14 @@ static int simd_setup(ws_t* ws, int want, int vecmath, elgen_exec* ex) {
   }
   const int W = simd_choose(want, &probe);
   if (W == 0) {
-    if (ex) snprintf(ex->note, sizeof ex->note, "the CPU has neither AVX2 nor AVX-512F%s", want > 0 && want < 4 ?
-                     " (or fewer lanes were asked)" : "");
+    if (ex) snprintf(ex->note, sizeof ex->note, "%s%s",
+#if ELGEN_SIMD_HAVE_AVX512 && ELGEN_SIMD_HAVE_AVX2
+                     "the CPU has neither AVX2 nor AVX-512F",
+#else
+                     "the CPU does not run the instruction set this build's SIMD form was compiled for (a big "
+                     "agent's is built for the building CPU's widest only)",
+#endif
+                     want > 0 && want < 4 ? " (or fewer lanes were asked)" : "");
     return 1;
   }
   struct simd_ws* v = (struct simd_ws*)calloc(1, sizeof *v);
