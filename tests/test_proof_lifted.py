@@ -138,3 +138,27 @@ def test_a_wrong_m_makes_the_ur5e_bound_fail(monkeypatch):
     assert claimed < attained * (1 - 0.05)
     mbad = lifted.product_bound(P, t, Rbad)                         # what elgen.proof.lifted proves instead
     assert mbad == math.inf or mbad * lifted.weighted_value(Cj, Rbad) >= attained
+
+
+@pytest.mark.parametrize("seed", [21, pytest.param(22, marks=pytest.mark.slow)])
+def test_random_four_joint_chains_lifted_bound_contains_the_sampled_maximum(seed, tmp_path):
+    """Random 4-joint arms (joint limits, not full turns): the lifted k_C is never below the tensor norm's
+    maximum found by sampling and a local optimiser, and it is not looser than the unfolding's bound. Seed 21
+    needs more than one multiplier (one S fixed at the worst point gives 0.41 elsewhere, the unfolding 0.34,
+    k_C 0.281)."""
+    from test_proof_expand import _chain_urdf, _worst
+    from urdf_cases import urdf_spec
+    path = tmp_path / "chain4.urdf"
+    path.write_text(_chain_urdf(np.random.default_rng(seed), n=4).replace("random7", "chain4"))
+    m = urdf_spec(path, gravity=0.0, base="l0", tip="l4").agent
+    b = AgentBounds(m, m.distinct_param_rows[0])
+    p = prove_bounds(m, budget=40.0, names=("k_C",), estimates=estimate_bounds(m, starts=2))["k_C"]
+    assert "lifted relaxation" in p.method, p.method
+    rng = np.random.default_rng(seed)
+    kc = _worst(lambda q: elgen.proof.model_bounds.tensor_norm(b.c_slices(q), starts=3, iters=60)[0], b.lo, b.hi, rng)
+    assert kc <= p.proven
+    H = b.trig.matrix("k_C")
+    unf = max(np.sqrt(np.linalg.eigvalsh(H.value(rng.uniform(b.lo[H.dep], b.hi[H.dep], (400, len(H.dep)))))[:, -1]))
+    assert p.proven <= max(unf, kc) * 1.01                          # the unfolding's sampled maximum, or better
+    if p.status in ("converged", "relaxation"):
+        assert p.proven <= 1.10 * kc                                  # seed 21: 3 %, the unfolding 20 %

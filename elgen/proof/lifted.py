@@ -16,7 +16,8 @@ like Σ_j C_jᵀC_j (the case R = I up to the unfolding's mode), whose maximum i
 serves every q (UR5e: within 0.1 %). m is proven in ball arithmetic: with G = tI − P + P^Γ (its entries
 exact) and F = I − RG, R⁻¹ − G = G(I − F)⁻¹F, so ‖R⁻¹ − G‖₂ <= ‖G‖_F‖F‖_F / (1 − ‖F‖_F); R ≻ 0 by an
 arb Cholesky. S is any symmetric matrix here: the SDP only chooses it, and a poor one gives a poor but
-valid bound.
+valid bound; elgen.proof.model_bounds takes, per box, the least of several such bounds (multipliers placed
+where the previous search's maximum was) and of the unfolding's.
 """
 from __future__ import annotations
 

@@ -312,6 +312,8 @@ CHRISTOFFEL_DEFECT = 1e-9 # a C within this (relative to Σ|M's coefficients|) o
 UNFOLDING_TOL = 1e-3
 LIFTED_SHARE = 0.6        # k_C: the part of its budget the lifted relaxation may use (the unfolding gets the rest)
 LIFTED_ENOUGH = 0.01      # ... and the unfolding is not searched when the lifted bound is within 1 % of k_C attained
+                          # (or was part of the lifted search's minimum)
+LIFTED_ROUNDS = 4         # ... and it places at most this many multipliers
 LIFTED_SAMPLES = 256      # random configurations among which the multiplier's point is sought
 LIFTED_METHOD = ("branch-and-bound on the exact trigonometric form of K R Kᵀ, the lifted relaxation with an SDP "
                  "multiplier (elgen.proof.lifted: k_C² <= m λ_max(K R Kᵀ))")
@@ -364,31 +366,89 @@ def _worst_c_point(bnd: "AgentBounds", cands: list, samples: int = LIFTED_SAMPLE
     return q1 if fast(q1) >= fast(q0) else q0
 
 
+class _MinTrigProblem:
+    """max of f(z) = min_k s_k λ_max(H_k(z)) over boxes, each H_k a TrigMatrix and s_k > 0 (a float, the bound
+    rounded up after scaling): every s_k λ_max(H_k) bounds k_C² (elgen.proof.lifted), so f does too."""
+    uses_threshold = True
+
+    def __init__(self, parts, lo, hi):
+        self.parts, self.lo, self.hi = list(parts), lo, hi
+
+    def prepare(self):
+        for H, _ in self.parts:
+            H.kernel
+
+    def bound_batch(self, lo, hi, threshold=None, searched=0):
+        best_ub = best_score = best_val = c = None
+        for H, s in self.parts:
+            ub, score, c, lam = H.bound(lo, hi, None if threshold is None else threshold / s, searched)
+            ub = np.where(np.isfinite(ub), ub * s * (1 + 4 * 2.0 ** -52), np.inf)    # s·ub rounded up
+            val = lam * s
+            if best_ub is None:
+                best_ub, best_score, best_val = ub, score, val
+                continue
+            take = ub < best_ub
+            best_ub = np.where(take, ub, best_ub)
+            best_score = np.where(take[:, None], score, best_score)
+            best_val = np.minimum(best_val, val)
+        return best_ub, best_score, c, best_val
+
+
 def _lifted_search(bnd: "AgentBounds", H, share: float, cands: list, tol: float, progress, jobs: int):
-    """k_C² by the lifted relaxation (elgen.proof.lifted): (SearchResult in k_C² units, [the multiplier's point,
-    the point the search ended at], the Multiplier), or None when the SDP or the proof of m fails. The search maximises λ_max(K R Kᵀ) and its
-    proven bound is multiplied by m (rounded up)."""
+    """k_C² by the lifted relaxation (elgen.proof.lifted): (SearchResult in k_C² units, the points where multipliers
+    were placed and the search ended, a description, whether the unfolding was part of the minimum), or None when
+    no multiplier is found or proven.
+
+    Round 1 searches m λ_max(K R Kᵀ) for the multiplier at the worst configuration found. When that is not
+    within LIFTED_ENOUGH of the value attained, each further round adds a multiplier where the last search's
+    maximum was and searches the minimum of all of them and of the unfolding Σ_j C_jᵀC_j (never worse than it on
+    the same boxes), up to LIFTED_ROUNDS rounds."""
     from . import lifted
     t0 = time.perf_counter()
-    q_star = _worst_c_point(bnd, cands)
-    mult = lifted.find_multiplier(bnd.c_slices(q_star))
-    if mult is None:
-        return None
-    W = bnd.trig.weighted(mult.R)
-    if list(W.dep) != list(H.dep):
-        return None
-    left = max(share - (time.perf_counter() - t0), 1e-3)
-    if progress:
-        progress(f"proving k_C by the lifted relaxation (multiplier at the worst point found, m = {mult.m:.6g}, "
-                 f"{W.T} terms, budget {left:.3g} s)")
-    z = q_star[W.dep]
-    res = maximise_batched(_TrigProblem(W, bnd.lo[W.dep], bnd.hi[W.dep]), budget=left, rel_tol=tol,
-                           seeds=[(float(np.linalg.eigvalsh(W.value(z[None])[0])[-1]), z)], jobs=jobs)
-    scale = lambda x: float_up(arb(mult.m) * arb(x)) if math.isfinite(x) else math.inf
-    out = SearchResult(attained=mult.m * res.attained, point=res.point, proven=scale(res.proven), boxes=res.boxes,
-                       seconds=time.perf_counter() - t0, status=res.status, worst_box=res.worst_box,
-                       peak_mb=res.peak_mb, open_max=res.open_max, jobs=res.jobs)
-    return out, [q_star, bnd.full_q(list(W.dep), res.point)], mult
+    lo, hi = bnd.lo[H.dep], bnd.hi[H.dep]
+    points, parts, ms = [], [], []
+    q_next = _worst_c_point(bnd, cands)
+    best_v = max([bnd.true_value("k_C", q)[0] for q in cands + [q_next]])
+    out, boxes = None, 0
+    for rnd in range(LIFTED_ROUNDS):
+        mult = lifted.find_multiplier(bnd.c_slices(q_next))
+        if mult is not None:
+            W = bnd.trig.weighted(mult.R)
+            if list(W.dep) == list(H.dep):
+                parts.append((W, mult.m))
+                ms.append(mult.m)
+        points.append(q_next)
+        if not parts:
+            return None
+        left = share - (time.perf_counter() - t0)
+        if left <= 0 and out is not None:
+            break
+        last = rnd == LIFTED_ROUNDS - 1
+        budget = max(left if last else left / 2, 1e-3)
+        search = parts if rnd == 0 else parts + [(H, 1.0)]
+        if progress:
+            progress(f"proving k_C by the lifted relaxation, round {rnd + 1}: {len(parts)} multiplier(s)"
+                     f"{' and the unfolding' if rnd else ''}, {sum(W.T for W, _ in search)} terms, budget {budget:.3g} s")
+        prob = _MinTrigProblem(search, lo, hi)
+        z = q_next[H.dep]
+        seed = float(prob.bound_batch(z[None], z[None])[3][0])
+        res = maximise_batched(prob, budget=budget, rel_tol=tol, seeds=[(seed, z)], jobs=jobs)
+        boxes += res.boxes
+        if out is None or res.proven < out.proven:
+            out = res
+        q_next = bnd.full_q(list(H.dep), res.point)
+        v = bnd.true_value("k_C", q_next)[0]
+        best_v = max(best_v, v)
+        if out.status == "converged" and _sqrt_up(out.proven) <= (1 + LIFTED_ENOUGH) * best_v:
+            break
+    points.append(q_next)
+    with_unfolding = len(points) > 2
+    how = (f"{len(ms)} multiplier(s), m = {', '.join(f'{m:.6g}' for m in ms)}"
+           + ("; the minimum with the unfolding Σ_j C_jᵀC_j" if with_unfolding else ""))
+    res = SearchResult(attained=out.attained, point=out.point, proven=out.proven, boxes=boxes,
+                       seconds=time.perf_counter() - t0, status=out.status, worst_box=out.worst_box,
+                       peak_mb=out.peak_mb, open_max=out.open_max, jobs=out.jobs)
+    return res, points, how, with_unfolding
 
 
 def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress, jobs: int = 1,
@@ -441,16 +501,16 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
     if lift is not None:
         cands.extend(lift[1])
         best_v = max(bnd.true_value(name, q)[0] for q in cands)
-        enough = lift[0].status == "converged" and _sqrt_up(lift[0].proven) <= (1 + LIFTED_ENOUGH) * best_v
+        enough = lift[0].status == "converged" and (lift[3] or _sqrt_up(lift[0].proven) <= (1 + LIFTED_ENOUGH) * best_v)
     res = (SearchResult(attained=-math.inf, point=lift[0].point, proven=math.inf, boxes=0, seconds=0.0,
                         status="converged") if enough else
            maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs))
     if H is not None and H.refines and res.boxes > REFINE_AFTER:
         method = method_refined
     if lift is not None:
-        lres, _, mult = lift
+        lres, _, how, _ = lift
         if lres.proven < res.proven:
-            method = f"{LIFTED_METHOD} (m = {mult.m:.6g}, fixed at the worst point found)" + (
+            method = f"{LIFTED_METHOD} ({how})" + (
                 "" if enough else f"; the unfolding Σ_j C_jᵀC_j gave {_sqrt_up(res.proven):.6g}")
             res = SearchResult(attained=lres.attained, point=lres.point, proven=lres.proven,
                                boxes=lres.boxes + res.boxes, seconds=lres.seconds + res.seconds, status=lres.status,
