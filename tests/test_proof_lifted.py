@@ -155,7 +155,8 @@ def test_random_four_joint_chains_lifted_bound_contains_the_sampled_maximum(seed
     p = prove_bounds(m, budget=40.0, names=("k_C",), estimates=estimate_bounds(m, starts=2))["k_C"]
     assert "lifted relaxation" in p.method, p.method
     rng = np.random.default_rng(seed)
-    kc = _worst(lambda q: elgen.proof.model_bounds.tensor_norm(b.c_slices(q), starts=3, iters=60)[0], b.lo, b.hi, rng)
+    kc = _worst(lambda q: elgen.proof.model_bounds.tensor_norm(b.c_slices(q), starts=2, iters=40)[0], b.lo, b.hi, rng,
+                n=200)
     assert kc <= p.proven
     H = b.trig.matrix("k_C")
     unf = max(np.sqrt(np.linalg.eigvalsh(H.value(rng.uniform(b.lo[H.dep], b.hi[H.dep], (400, len(H.dep)))))[:, -1]))

@@ -382,7 +382,7 @@ class _MinTrigProblem:
         best_ub = best_score = best_val = c = None
         for H, s in self.parts:
             ub, score, c, lam = H.bound(lo, hi, None if threshold is None else threshold / s, searched)
-            ub = np.where(np.isfinite(ub), ub * s * (1 + 4 * 2.0 ** -52), np.inf)    # s·ub rounded up
+            ub = np.where(np.isfinite(ub), ub * s * (1 + 4 * 2.0 ** -52) + 1e-300, np.inf)   # s·ub rounded up
             val = lam * s
             if best_ub is None:
                 best_ub, best_score, best_val = ub, score, val
