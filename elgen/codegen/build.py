@@ -338,8 +338,7 @@ def _simd_form(fns: list, prefixes: list[str], mixed: bool) -> tuple[str, dict]:
         text, info = simd_source(fns, prefixes, mixed)
     except NotVectorizable as exc:
         return "", {"none": str(exc)}
-    per = info.get("structures", [info]) if isinstance(info, dict) else info
-    size = sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
+    size = _kernel_instructions(info)
     isas = build_isas(size)
     out = {"isas": {k: {"lanes": ISAS[k][0], "cflags": list(ISAS[k][1])} for k in isas}, "functions": info,
            "chosen": "at run time from the CPU (elgen_simd.h): the widest it runs, else the scalar fast path"}
@@ -446,6 +445,13 @@ def codegen(spec, out: str | os.PathLike | None = None, say=None, *, with_law: b
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _kernel_instructions(functions: dict) -> int:
+    """Instructions of the SIMD kernels' closed loop and trigger, over every structure (build.json
+    fast_path.simd.functions): what sets a SIMD unit's flags and instruction sets."""
+    per = functions.get("structures", [functions])
+    return sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
+
+
 def _simd_isas(fast_info: dict | None) -> tuple[str, ...]:
     """The instruction sets the build's SIMD form is compiled for (build.json fast_path.simd.isas)."""
     return tuple((fast_info or {}).get("simd", {}).get("isas", ISAS))
@@ -492,9 +498,7 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     simd_units = []
     if simd_c:                                   # the SIMD form: one unit per instruction set
         (tmp / f"{SIMD_SOURCE}_kernels.c").write_text(simd_c)
-        per = (fast_info or {}).get("simd", {}).get("functions", {})
-        per = per.get("structures", [per])
-        size = sum(p.get(fn, {}).get("instructions", 0) for p in per for fn in ("rhs", "trigger"))
+        size = _kernel_instructions((fast_info or {}).get("simd", {}).get("functions", {}))
         for isa in _simd_isas(fast_info):
             (tmp / f"{SIMD_SOURCE}_{isa}.c").write_text(isa_unit(isa))
             simd_units.append((f"{SIMD_SOURCE}_{isa}.c", isa_flags(tuple(compiler.cflags), isa, size)))

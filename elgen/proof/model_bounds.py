@@ -394,10 +394,24 @@ class _MinTrigProblem:
         return best_ub, best_score, c, best_val
 
 
+@dataclass
+class _Lifted:
+    result: SearchResult         # in k_C² units
+    points: list                 # where multipliers were placed and where the search ended
+    how: str                     # the multipliers, for the method's text
+    with_unfolding: bool         # the unfolding was part of the minimum searched
+    attained: float              # the largest k_C attained at those points and the candidates
+
+    @property
+    def enough(self) -> bool:
+        """Converged and within LIFTED_ENOUGH of the value attained, or holding the unfolding already: the
+        unfolding's own search cannot matter."""
+        return self.result.status == "converged" and (
+            self.with_unfolding or _sqrt_up(self.result.proven) <= (1 + LIFTED_ENOUGH) * self.attained)
+
+
 def _lifted_search(bnd: "AgentBounds", H, share: float, cands: list, tol: float, progress, jobs: int):
-    """k_C² by the lifted relaxation (elgen.proof.lifted): (SearchResult in k_C² units, the points where multipliers
-    were placed and the search ended, a description, whether the unfolding was part of the minimum), or None when
-    no multiplier is found or proven.
+    """k_C² by the lifted relaxation (elgen.proof.lifted), or None when no multiplier is found or proven.
 
     Round 1 searches m λ_max(K R Kᵀ) for the multiplier at the worst configuration found. When that is not
     within LIFTED_ENOUGH of the value attained, each further round adds a multiplier where the last search's
@@ -448,7 +462,7 @@ def _lifted_search(bnd: "AgentBounds", H, share: float, cands: list, tol: float,
     res = SearchResult(attained=out.attained, point=out.point, proven=out.proven, boxes=boxes,
                        seconds=time.perf_counter() - t0, status=out.status, worst_box=out.worst_box,
                        peak_mb=out.peak_mb, open_max=out.open_max, jobs=out.jobs)
-    return res, points, how, with_unfolding
+    return _Lifted(res, points, how, with_unfolding, best_v)
 
 
 def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: float, progress, jobs: int = 1,
@@ -497,28 +511,26 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
         t1 = time.perf_counter()
         lift = _lifted_search(bnd, H, share * LIFTED_SHARE, cands, tol, progress, jobs)
         share = max(share - (time.perf_counter() - t1), 1e-3)
-    enough = False                              # the lifted bound is so close that the unfolding cannot matter
     if lift is not None:
-        cands.extend(lift[1])
-        best_v = max(bnd.true_value(name, q)[0] for q in cands)
-        enough = lift[0].status == "converged" and (lift[3] or _sqrt_up(lift[0].proven) <= (1 + LIFTED_ENOUGH) * best_v)
-    res = (SearchResult(attained=-math.inf, point=lift[0].point, proven=math.inf, boxes=0, seconds=0.0,
-                        status="converged") if enough else
-           maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs))
-    if H is not None and H.refines and res.boxes > REFINE_AFTER:
-        method = method_refined
-    if lift is not None:
-        lres, _, how, _ = lift
-        if lres.proven < res.proven:
-            method = f"{LIFTED_METHOD} ({how})" + (
-                "" if enough else f"; the unfolding Σ_j C_jᵀC_j gave {_sqrt_up(res.proven):.6g}")
-            res = SearchResult(attained=lres.attained, point=lres.point, proven=lres.proven,
-                               boxes=lres.boxes + res.boxes, seconds=lres.seconds + res.seconds, status=lres.status,
-                               worst_box=lres.worst_box, peak_mb=max(lres.peak_mb, res.peak_mb),
-                               open_max=max(lres.open_max, res.open_max), jobs=max(lres.jobs, res.jobs))
-        else:
-            res.boxes += lres.boxes
-            res.seconds += lres.seconds
+        cands.extend(lift.points)
+    if lift is not None and lift.enough:         # the unfolding's own search cannot matter
+        res = lift.result
+        method = f"{LIFTED_METHOD} ({lift.how})"
+    else:
+        res = maximise_batched(problem, budget=share, rel_tol=tol, seeds=seeds, jobs=jobs)
+        if H is not None and H.refines and res.boxes > REFINE_AFTER:
+            method = method_refined
+        if lift is not None:
+            lres = lift.result
+            if lres.proven < res.proven:
+                method = f"{LIFTED_METHOD} ({lift.how}); the unfolding Σ_j C_jᵀC_j gave {_sqrt_up(res.proven):.6g}"
+                res = SearchResult(attained=lres.attained, point=lres.point, proven=lres.proven,
+                                   boxes=lres.boxes + res.boxes, seconds=lres.seconds + res.seconds,
+                                   status=lres.status, worst_box=lres.worst_box, peak_mb=max(lres.peak_mb, res.peak_mb),
+                                   open_max=max(lres.open_max, res.open_max), jobs=max(lres.jobs, res.jobs))
+            else:
+                res.boxes += lres.boxes
+                res.seconds += lres.seconds
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven
     if delta:
