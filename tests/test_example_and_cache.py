@@ -69,6 +69,29 @@ def test_hash_covers_compiler_flags(tmp_path, monkeypatch):
     assert "-DELGEN_TEST_FLAG" in json.loads((b.folder / "build.json").read_text())["compiler"]["cflags"]
 
 
+def test_big_agents_build_the_driver_unit_at_O2_and_run_bit_for_bit(tmp_path, monkeypatch):
+    """Above LIB_O2_LINES lines of generated agent code the driver's unit is compiled at -O2 (elgen.codegen.compiler);
+    the level is in the hash, build.json and the folder's Makefile, and the run equals the -O3 build's bit for
+    bit (without -ffast-math the level does not change a floating-point result)."""
+    import importlib
+    compiler = importlib.import_module("elgen.codegen.compiler")
+    assert compiler.lib_cflags(compiler.CFLAGS, compiler.LIB_O2_LINES)[0] == "-O3"
+    assert compiler.lib_cflags(compiler.CFLAGS, compiler.LIB_O2_LINES + 1)[0] == "-O2"
+    assert compiler.lib_cflags(compiler.CFLAGS, 10 ** 6)[1:] == compiler.CFLAGS[1:]
+    spec = elgen.load_spec(PAPER / "sim2_directed.toml")
+    a = elgen.codegen(spec, out=tmp_path / "o3")
+    monkeypatch.setattr(compiler, "LIB_O2_LINES", 10)            # Simulation 2's agent counts as big
+    b = elgen.codegen(spec, out=tmp_path / "o2")
+    meta_a, meta_b = (json.loads((x.folder / "build.json").read_text()) for x in (a, b))
+    assert meta_a["lib_cflags"][0] == "-O3" and meta_b["lib_cflags"][0] == "-O2"
+    assert b.hash != a.hash and not b.cached
+    lib_line = next(line for line in (b.folder / "Makefile").read_text().splitlines() if "elgen_lib.c" in line)
+    assert " -O2 " in lib_line and "-O3" not in lib_line
+    ra, rb = (elgen.simulate(spec, build=x, t_end=2.0) for x in (a, b))
+    assert np.array_equal(ra.q, rb.q) and np.array_equal(ra.dq, rb.dq)
+    assert np.array_equal(ra.events_time, rb.events_time) and ra.summary["events"] == rb.summary["events"]
+
+
 def test_codegen_says_when_it_compiles(tmp_path):
     """A first build prints one 'compiling ...' line on stderr (it takes seconds); a cached one is quiet;
     stdout keeps only the results."""

@@ -276,6 +276,7 @@ def panda_build() -> dict:
         lines = {f: (b.folder / f).read_text().count("\n") for f in ("elgen_agent.c", "elgen_model.c")}
         return {"dof": model.dof, "cold_s": cold, "model_s": t_model, "compile_s": b.meta["compile_time_s"],
                 "lines": lines, "model_cflags": [f for f in b.meta.get("model_cflags", []) if f.startswith("-O")],
+                "lib_cflags": [f for f in b.meta.get("lib_cflags", []) if f.startswith("-O")],
                 "run_1s_wall_s": res.summary["wall_time_s"], "status": res.status}
 
 
@@ -346,7 +347,8 @@ def print_table(r: dict) -> None:
     print("(reference: dopri5 at rtol 1e-12, atol 1e-14; error: max |t - t_ref| before the first differing event)")
     pa = r["panda"]
     print(f"\nFranka Panda ({pa['dof']} DOF) cold build: {pa['cold_s']:.2f} s (model {pa['model_s']:.2f} s, compile "
-          f"{pa['compile_s']:.2f} s; elgen_agent.c {pa['lines']['elgen_agent.c']} lines at -O3, elgen_model.c "
+          f"{pa['compile_s']:.2f} s; elgen_agent.c {pa['lines']['elgen_agent.c']} lines at "
+          f"{' '.join(pa['lib_cflags']) or '?'}, elgen_model.c "
           f"{pa['lines']['elgen_model.c']} lines at {' '.join(pa['model_cflags']) or '?'}); target <= 5 s")
     c = r["cli"]
     print(f"command line (median of 5): elgen --help {c['help_s']:.3f} s (target <= 0.3 s), elgen simulate --help "

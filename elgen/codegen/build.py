@@ -49,7 +49,7 @@ from ..control import AgentLaw, law_for_spec, runtime_inputs
 from ..errors import BuildError
 from . import cache
 from .cache import DEFAULT_ROOT, ENV_ROOT, root_folder  # noqa: F401  (root_folder: public here too)
-from .compiler import CFLAGS, Compiler, find_compiler, model_cflags
+from .compiler import CFLAGS, Compiler, find_compiler, lib_cflags, model_cflags
 from .generate import (AGENT_SOURCE, MODEL_SOURCE, controller_functions, fast_block, fast_functions, rhs_uses_sums,
                        structure_prefix, structures_header, work_sizes, write_sources)
 from .simd import ISAS, O2_INSTRUCTIONS, SIMD_SOURCE, NotVectorizable, build_isas, isa_flags, isa_unit, simd_source
@@ -118,7 +118,7 @@ def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = 
     h = hashlib.sha256()
     parts = {"agent_c": agent_c, "model_c": model_c, "model_cflags": list(_model_flags(compiler, model_c)),
              "simd_c": simd_c, "simd_isas": {k: list(ISAS[k][1]) for k in simd_isas} if simd_c else {},
-             "simd_o2": O2_INSTRUCTIONS,
+             "simd_o2": O2_INSTRUCTIONS, "lib_cflags": list(_lib_flags(compiler, agent_c)),
              "layout": layout, "elgen": __version__, "casadi": ca.__version__,
              "compiler": compiler.identity(), "abi": ABI_VERSION, "cache": CACHE_FORMAT,
              "csrc": {f: _csrc(f) for f in (*CSRC_FILES, "elgen.h.in")}}
@@ -128,6 +128,10 @@ def content_hash(agent_c: str, layout: dict, compiler: Compiler, model_c: str = 
 
 def _model_flags(compiler: Compiler, model_c: str) -> tuple[str, ...]:
     return model_cflags(compiler.cflags, model_c.count("\n"))
+
+
+def _lib_flags(compiler: Compiler, agent_c: str) -> tuple[str, ...]:
+    return lib_cflags(compiler.cflags, agent_c.count("\n"))
 
 
 def _c_array(name: str, ctype: str, values) -> str:
@@ -495,6 +499,7 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     lib = f"libelgen_{sname}_{digest}.so"
     (tmp / "example_data.h").write_text(example_data(spec, laws))
     (tmp / "example_main.c").write_text(_csrc("example_main.c"))
+    lib_flags = _lib_flags(compiler, (tmp / f"{AGENT_SOURCE}.c").read_text())
     simd_units = []
     if simd_c:                                   # the SIMD form: one unit per instruction set
         (tmp / f"{SIMD_SOURCE}_kernels.c").write_text(simd_c)
@@ -505,19 +510,19 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     simd_make = "".join(f"\t$(CC) {' '.join(fl)} -c -o {Path(u).stem}.o {u}\n" for u, fl in simd_units)
     simd_objs = "".join(f" {Path(u).stem}.o" for u, _ in simd_units)
     (tmp / "Makefile").write_text(Template(_csrc("Makefile.in")).substitute(
-        cc=" ".join(compiler.command), lib=lib, cflags=" ".join(compiler.cflags), model=MODEL_SOURCE,
+        cc=" ".join(compiler.command), lib=lib, cflags=" ".join(lib_flags), model=MODEL_SOURCE,
         model_cflags=" ".join(_model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())),
         extra=" ".join(compiler.cflags[len(CFLAGS):]) if compiler.cflags[:len(CFLAGS)] == CFLAGS else "",
         ldflags=" ".join(compiler.ldflags), simd_compile=simd_make, simd_objects=simd_objs))
     t0 = time.perf_counter()
     model_flags = _model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())
-    log = compiler.compile_units([("elgen_lib.c", compiler.cflags), (f"{MODEL_SOURCE}.c", model_flags), *simd_units],
+    log = compiler.compile_units([("elgen_lib.c", lib_flags), (f"{MODEL_SOURCE}.c", model_flags), *simd_units],
                                  lib, cwd=str(tmp))
     compile_s = time.perf_counter() - t0
     (tmp / "build.log").write_text(log)
     meta = {"name": spec.name, "hash": digest, "library": lib, "layout": layout, "elgen_version": __version__,
             "casadi_version": ca.__version__, "compiler": compiler.identity(), "abi": ABI_VERSION,
-            "compile_time_s": compile_s, "model_cflags": list(model_flags), "built_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "compile_time_s": compile_s, "lib_cflags": list(lib_flags), "model_cflags": list(model_flags), "built_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "built_from": str(spec.path) if spec.path else spec.name, "fast_path": fast_info or {}}
     meta["checksums"] = cache.checksums(tmp, [p.name for p in tmp.iterdir() if p.is_file()])
     cache.write_json_atomic(tmp / cache.META, meta)

@@ -25,6 +25,16 @@ MODEL_O0_LINES = 20000
 def model_cflags(cflags: tuple[str, ...], lines: int) -> tuple[str, ...]:
     level = "-O0" if lines > MODEL_O0_LINES else "-O1"
     return tuple(level if f == "-O3" else f for f in cflags if f != "-fno-semantic-interposition")
+
+
+# The driver's unit (elgen_lib.c: the driver and the generated functions it calls) at -O2 instead of -O3 when
+# those functions are above LIB_O2_LINES lines (a 7-joint arm's: -O3 took a third longer there and was not
+# faster to run); small agents, whose closed loop is inlined into the driver's loops, keep -O3.
+LIB_O2_LINES = 6000
+
+
+def lib_cflags(cflags: tuple[str, ...], agent_lines: int) -> tuple[str, ...]:
+    return tuple("-O2" if f == "-O3" and agent_lines > LIB_O2_LINES else f for f in cflags)
 LDFLAGS = ("-shared", "-Wl,-Bsymbolic", "-pthread", "-lm")   # -pthread: the driver's threads
 ENV_CFLAGS_EXTRA = "ELGEN_CFLAGS_EXTRA"   # more flags, after CFLAGS (e.g. the sanitizers of make test-sanitize)
 CASADI_TYPES = {"casadi_int": "long long int", "casadi_real": "double"}
