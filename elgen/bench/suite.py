@@ -136,6 +136,12 @@ def run(out: Path, repeat: int = 3, numpy_horizon: float = 0.25, sizes=(10, 100,
     results["mujoco"] = mujoco_line(quick=len(sizes) < 4)
     from .threads import measure as measure_threads
     results["simd_threads"] = measure_threads(quick=len(sizes) < 4, repeat=repeat)
+    from .fleet import fleet_spec
+    from .libm_floor import measure as measure_floor        # what no bit-identical form can go below
+    fleet_fns = elgen.codegen(fleet_spec(results["simd_threads"]["fleets"][0]["n"], "two_link")).meta["fast_path"]
+    results["libm_floor"] = measure_floor(
+        results["simd_threads"]["fleets"], {"hand_s": results["roofline"]["hand_s"], "steps": steps, "agents": spec2.n},
+        fleet_fns["simd"]["functions"], build.meta["fast_path"]["simd"]["functions"])
     per = {s["n"]: s["per_agent_step_ns"] for s in scaling}
     big = [per[n] for n in per if n >= 100]
     results["targets"] = {
@@ -359,6 +365,9 @@ def print_table(r: dict) -> None:
     print("\n" + "\n".join(fleet_table(mf)))
     from .threads import table as threads_table
     print("\n" + "\n".join(threads_table(r["simd_threads"])))
+    if "libm_floor" in r:
+        from .libm_floor import table as floor_table
+        print("\n".join(floor_table(r["libm_floor"])))
     from .mujoco import line as mujoco_text
     mj = r["mujoco"]
     print("\n" + (mujoco_text(mj) if "skipped" not in mj else f"MuJoCo plant: skipped ({mj['skipped']})"))
