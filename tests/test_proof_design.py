@@ -121,6 +121,32 @@ def test_standing_is_conditional_on_estimates_and_proven_with_proven_bounds(sim2
     assert res.mu_min < proven.mu_min < res.mu_min * 1.001
 
 
+def test_loose_proofs_come_with_their_price(sim2, monkeypatch):
+    """design --prove whose proof of k_C is further than PRICE_GAP above its attained value reports what the gap
+    costs: μ_min with the proven bounds beside μ_min with the attained values, the latter equal to a design given
+    those values; tight proofs report no price."""
+    import dataclasses
+    from elgen.design import api
+    spec, _ = sim2
+    bounds, sources, proofs = api.proven_bounds(spec, 20)
+    assert all(p.gap <= api.PRICE_GAP for p in proofs.values())
+    monkeypatch.setattr(api, "proven_bounds", lambda *a, **k: (bounds, sources, proofs))
+    tight = elgen.design(spec, prove=True, certifiers=CHAIN_CERTIFIERS)
+    assert tight.proof_price is None and not any(n.startswith("the proofs' price") for n in tight.notes)
+    loose = dict(proofs, k_C=dataclasses.replace(proofs["k_C"], proven=1.5 * proofs["k_C"].proven))
+    monkeypatch.setattr(api, "proven_bounds", lambda *a, **k: ({n: p.proven for n, p in loose.items()}, sources, loose))
+    res = elgen.design(spec, prove=True, certifiers=CHAIN_CERTIFIERS)
+    price = res.proof_price
+    assert set(price["bounds"]) == {"k_C"} and price["bounds"]["k_C"]["proven"] == loose["k_C"].proven
+    assert price["mu_min_proven"] == res.mu_min and res.standing == "proven"
+    at = elgen.design(spec, bounds={n: p.attained for n, p in proofs.items()}, certifiers=CHAIN_CERTIFIERS)
+    assert math.isclose(price["mu_min_attained"], at.mu_min, rel_tol=1e-12)
+    assert price["mu_min_attained"] < price["mu_min_proven"]          # a larger k_C needs more damping
+    assert math.isclose(price["ratio"], price["mu_min_proven"] / price["mu_min_attained"])
+    assert any(n.startswith("the proofs' price: mu_min = ") for n in res.notes)
+    assert json.loads(json.dumps(res.to_dict()))["proof_price"] == price
+
+
 def test_declared_bounds_make_the_standing_conditional(tmp_path):
     text = (PAPER / "sim2_directed.toml").read_text().replace(
         "[network]", "[agent.bounds]\nk_m = 0.27\nk_M = 16.5\nk_C = 4.94\nk_g = 0.0\n\n[network]", 1)

@@ -1,6 +1,8 @@
 """``elgen.design(spec)``: dispatch on the controller kind; options come from the spec's [design]."""
 from __future__ import annotations
 
+import math
+
 from ..spec import Spec
 from .admissible import design_adaptive, design_variable_gain
 from .constant_gain import design_constant_gain
@@ -98,11 +100,45 @@ def _rule_note(spec) -> str | None:
             "cover it")
 
 
+PRICE_GAP = 0.02   # a proven bound further than this above (k_m: below) its attained value: the design gives the price
+
+
+def _proof_price(spec, gamma, optimize, rho3, proofs, certifiers, res) -> dict | None:
+    """What the proofs' gaps cost: μ_min with the proven bounds beside μ_min with the values the proofs attained at
+    points (their other end, which a converged proof approaches), when a gap exceeds PRICE_GAP; else None."""
+    loose = {n: p for n, p in proofs.items() if p.gap > PRICE_GAP}
+    if not loose:
+        return None
+    attained = {n: p.attained for n, p in proofs.items()}
+    sources = {n: f"attained at a point by the proof of {n} (the other end of its enclosure)" for n in attained}
+    other = design_constant_gain(spec, gamma=gamma, optimize=optimize, rho3=rho3, bounds=attained,
+                                 bound_sources=sources, certifiers=certifiers)
+    fin = lambda x: float(x) if math.isfinite(x) else None      # noqa: E731  (JSON: no inf)
+    ratio = res.mu_min / other.mu_min if math.isfinite(res.mu_min) and other.mu_min > 0 else math.inf
+    return {"mu_min_proven": fin(res.mu_min), "mu_min_attained": fin(other.mu_min), "ratio": fin(ratio),
+            "gap_above": PRICE_GAP,
+            "bounds": {n: {"proven": fin(p.proven), "attained": p.attained, "gap": fin(p.gap), "status": p.status}
+                       for n, p in loose.items()}}
+
+
+def _price_note(price: dict) -> str:
+    f = lambda x: "none" if x is None else f"{x:.6g}"      # noqa: E731
+    which = ", ".join(f"{n} {b['attained']:.6g} -> proven {f(b['proven'])} ({b['status']})"
+                      for n, b in price["bounds"].items())
+    return (f"the proofs' price: mu_min = {f(price['mu_min_proven'])} with the proven bounds, "
+            f"{f(price['mu_min_attained'])} with the values attained at points ({which}; ratio "
+            f"{f(price['ratio'])}); tighter proofs (a larger --budget, --jobs) move it towards the latter, which "
+            "is conditional, not certified")
+
+
 def _design(spec, kind, gamma, optimize, rho3, bounds, sources, proofs, certifiers):
     if kind == "constant_gain":
         res = design_constant_gain(spec, gamma=gamma, optimize=optimize, rho3=rho3, bounds=bounds,
                                    bound_sources=sources, certifiers=certifiers)
         if proofs is not None:
+            res.proof_price = _proof_price(spec, gamma, optimize, rho3, proofs, certifiers, res)
+            if res.proof_price is not None:
+                res.notes.append(_price_note(res.proof_price))
             if all(proofs[k].every_q for k in ("k_m", "k_M", "k_C")):
                 res.notes = [n if not n.startswith("the certified set") else
                              n.split(" leaves the operating range")[0] + " may leave [agent.range]: harmless, the "

@@ -164,6 +164,7 @@ class ConstantGainDesign:
     solvers: dict = field(default_factory=dict)       # certifier -> its solver at the selected Gamma
     judge: object = None                              # the rule judging gains with those solvers (the solver
     #                                                   module's gains_verdict; the result types import no solver)
+    proof_price: dict | None = None                   # with proven bounds (elgen design --prove): what their gaps cost
 
     @property
     def standing(self) -> str:
@@ -237,6 +238,7 @@ class ConstantGainDesign:
                                                 self.beta_certificates.items()},
                             "spec_gains_certifier": spec_cert.certifier, "spec_gains_standing": spec_cert.standing,
                             "by_certifier": self.certifiers},
+            "proof_price": self.proof_price,
             "as_printed": self.as_printed,
             "notes": list(self.notes),
         }
