@@ -257,9 +257,16 @@ def dopri5_payoff(path, repeat: int) -> dict:
     return out
 
 
-def panda_build() -> dict:
-    """Cold build of the Franka Panda agent (two arms; model derivation, generation, compilation)."""
+def panda_build(repeat: int = 3) -> dict:
+    """Cold builds of the Franka Panda agent (two arms; model derivation, generation, compilation): ``repeat`` of
+    them, each from a new spec into a new folder with the process's model cache, compiler probe and source digest
+    cleared;
+    ``cold_s`` is their median (one build's time moves with the machine's state by up to 1.8x)."""
+    import importlib
+    import statistics
     import elgen
+    build_mod, compiler_mod, spec_mod = (importlib.import_module(f"elgen.{m}") for m in
+                                         ("codegen.build", "codegen.compiler", "spec.spec"))
     n = 2
     data = {"name": "bench_panda",
             "agent": {"urdf": str(AGENTS / "panda.urdf"), "base": "panda_link0", "tip": "panda_link8",
@@ -271,19 +278,28 @@ def panda_build() -> dict:
                         "q": [[0.1, -0.4, 0.1, -1.9, 0.1, 1.6, 0.7], [-0.1, -0.6, -0.1, -2.1, -0.1, 1.4, 0.9]],
                         "dq": [[0.0] * 7, [0.1] * 7]},
             "simulation": {"method": "rk4", "step": 5e-5, "t_end": 1.0}}
-    spec = elgen.spec_from_dict(data, name="bench_panda")
-    with tempfile.TemporaryDirectory(prefix="elgen-bench-panda-") as tmp:
-        t0 = time.perf_counter()
-        model = spec.agent
-        t_model = time.perf_counter() - t0
-        b = elgen.codegen(spec, out=tmp)
-        cold = time.perf_counter() - t0
-        res = elgen.simulate(spec, build=b)
-        lines = {f: (b.folder / f).read_text().count("\n") for f in ("elgen_agent.c", "elgen_model.c")}
-        return {"dof": model.dof, "cold_s": cold, "model_s": t_model, "compile_s": b.meta["compile_time_s"],
-                "lines": lines, "model_cflags": [f for f in b.meta.get("model_cflags", []) if f.startswith("-O")],
-                "lib_cflags": [f for f in b.meta.get("lib_cflags", []) if f.startswith("-O")],
-                "run_1s_wall_s": res.summary["wall_time_s"], "status": res.status}
+    runs = []
+    for k in range(max(1, repeat)):
+        spec_mod._MODEL_CACHE.clear()
+        compiler_mod._probe.cache_clear()
+        build_mod._elgen_sources_digest.cache_clear()
+        spec = elgen.spec_from_dict(data, name="bench_panda")
+        with tempfile.TemporaryDirectory(prefix="elgen-bench-panda-") as tmp:
+            t0 = time.perf_counter()
+            model = spec.agent
+            t_model = time.perf_counter() - t0
+            b = elgen.codegen(spec, out=tmp)
+            cold = time.perf_counter() - t0
+            runs.append({"cold_s": cold, "model_s": t_model, "compile_s": b.meta["compile_time_s"]})
+            if k == repeat - 1:
+                res = elgen.simulate(spec, build=b)
+                lines = {f: (b.folder / f).read_text().count("\n") for f in ("elgen_agent.c", "elgen_model.c")}
+                meta = b.meta
+    med = {key: statistics.median(r[key] for r in runs) for key in ("cold_s", "model_s", "compile_s")}
+    return {"dof": model.dof, **med, "cold_runs_s": [r["cold_s"] for r in runs], "lines": lines,
+            "model_cflags": [f for f in meta.get("model_cflags", []) if f.startswith("-O")],
+            "lib_cflags": [f for f in meta.get("lib_cflags", []) if f.startswith("-O")],
+            "run_1s_wall_s": res.summary["wall_time_s"], "status": res.status}
 
 
 def cli_timings(repeat: int = 5) -> dict:
@@ -352,7 +368,8 @@ def print_table(r: dict) -> None:
                                   "event-time error (s)", "events matched"], tablefmt="simple"))
     print("(reference: dopri5 at rtol 1e-12, atol 1e-14; error: max |t - t_ref| before the first differing event)")
     pa = r["panda"]
-    print(f"\nFranka Panda ({pa['dof']} DOF) cold build: {pa['cold_s']:.2f} s (model {pa['model_s']:.2f} s, compile "
+    print(f"\nFranka Panda ({pa['dof']} DOF) cold build: {pa['cold_s']:.2f} s, the median of "
+          f"{', '.join(f'{x:.2f}' for x in pa.get('cold_runs_s', [pa['cold_s']]))} (model {pa['model_s']:.2f} s, compile "
           f"{pa['compile_s']:.2f} s; elgen_agent.c {pa['lines']['elgen_agent.c']} lines at "
           f"{' '.join(pa['lib_cflags']) or '?'}, elgen_model.c "
           f"{pa['lines']['elgen_model.c']} lines at {' '.join(pa['model_cflags']) or '?'}); target <= 5 s")
