@@ -295,6 +295,36 @@ def test_christoffel_and_M_bounds_on_more_random_7_joint_chains(tmp_path_factory
         assert _worst(lambda z: np.linalg.eigvalsh(m.M(bnd.full_q(H.dep, z)))[-1], lo[b], hi[b], rng, n=150) <= ub[b]
 
 
+@pytest.mark.parametrize("which", ["panda", "chain"])
+def test_the_coefficient_bound_of_k_C_contains_the_unfolding_maximised(panda, chains, which):
+    """Christoffel.coefficient_bound() >= the unfolding's maximum (>= k_C²) found by sampling q over the whole range
+    and polishing with Nelder–Mead, C from CasADi (not from M's series)."""
+    m, bnd = panda if which == "panda" else chains[0]
+    ch, _ = bnd.christoffel()
+    H = bnd.trig.matrix("k_M")
+    fCj = ca.Function("Cj", [m.q_sx], [ca.densify(ca.jacobian(ca.vec(bnd.C), m.dq_sx))])
+    worst = _worst(lambda z: _unfolding_at(m, bnd, fCj, bnd.full_q(H.dep, z)), bnd.lo[H.dep], bnd.hi[H.dep],
+                   np.random.default_rng(11), n=150)
+    cap = ch.coefficient_bound()
+    assert math.sqrt(worst) <= cap
+    if which == "panda":
+        assert cap < 13.0                      # 12.71: below the 33.7 its Christoffel search reaches in 60 s
+
+
+def test_the_coefficient_bound_of_k_C_by_hand_on_the_two_link_arm():
+    """Two-link arm: C = b sin q2 [[-q̇2, -(q̇1 + q̇2)], [q̇1, 0]], so the slices of |c|'s coefficient sums are
+    A_1 = b [[0, 1], [1, 0]] and A_2 = b [[1, 1], [0, 0]], Σ_j A_jᵀA_j = b² [[2, 1], [1, 2]] and the bound is √3 b.
+    (c_212 = ½(∂_2 M_12 + ∂_1 M_22 − ∂_2 M_12) = 0: summing |.| over the three parts instead of per frequency
+    would give b there, and √5 b.)"""
+    m = elgen.load_spec(SPECS / "paper" / "sim2_directed.toml").agent
+    bnd = AgentBounds(m, m.distinct_param_rows[0])
+    ch, delta = bnd.christoffel()
+    assert delta == 0.0
+    b = abs(float(np.array(ca.Function("C", [m.q_sx, m.dq_sx], [bnd.C])([0.0, math.pi / 2], [0.0, 1.0]))[0, 0]))
+    assert math.isclose(ch.coefficient_bound(), math.sqrt(3) * b, rel_tol=1e-9)
+    assert ch.coefficient_bound() >= math.sqrt(3) * b
+
+
 def test_removing_the_tensor_tail_makes_its_bounds_fail(panda):
     m, bnd = panda
     ch, _ = bnd.christoffel()

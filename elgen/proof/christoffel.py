@@ -132,6 +132,55 @@ class Christoffel:
         index = {ijk: n for n, ijk in enumerate(self.entries)}
         self.Bmap = np.array([[index[(i, min(j, k), max(j, k))] for k in range(p)] for i in range(p) for j in range(p)])
 
+    def coefficient_bound(self) -> float:
+        """A proven bound of max_q k_C(q) from the coefficients alone. c_ijk's series is
+        Re Σ_α z_α e^{iα·q} with z_α = ½ i (α_k w^{ij}_α + α_j w^{ik}_α − α_i w^{jk}_α) (its three parts summed per
+        frequency, so cancellations between them are kept), so |c_ijk(q)| <= a_ijk = Σ_α |z_α| (+ the rounding of
+        the sums, the coefficients' own errors and M's dropped terms) for every q, and with A_j = (a_ijk)_ik, for
+        unit d, w: ‖C(q, d)w‖² <= Σ_j ‖C_j w‖² <= Σ_j ‖A_j |w|‖² <= λ_max(Σ_j A_jᵀA_j), bounded by Collatz–Wielandt
+        (G >= 0 entrywise, any x > 0: λ_max(G) <= max_i (Gx)_i / x_i) in ball arithmetic. Loose, but it needs no
+        search: it caps a search that ends on its budget."""
+        from flint import arb
+
+        from .ball import float_up
+        M, p = self.M, self.p
+        pair_index = {ij: e for e, ij in enumerate(M.pairs)}
+        a = np.zeros(self.n_c)
+        for ci, (i, j, k) in enumerate(self.entries):
+            keys, vals, mags, errs = [], [], [], []
+            for ab, d, f in contributions(i, j, k):
+                if d not in self.dep:
+                    continue
+                kk = self.dep.index(d)
+                sel = M.ent == pair_index[ab]
+                fa = f * M.alpha[sel, kk]                         # ±½ α_d: exact in binary
+                v = 1j * fa * M.w[sel]                            # one rounding per component
+                keys.append(M.alpha[sel])
+                vals.append(v)
+                mags.append(np.abs(v))
+                errs.append(np.abs(fa) * M.ce[sel])
+            if not keys:
+                continue
+            K = np.concatenate(keys)
+            V = np.concatenate(vals)
+            _, inv = np.unique(K, axis=0, return_inverse=True)
+            Z = np.zeros(inv.max() + 1, complex)
+            np.add.at(Z, inv.ravel(), V)                          # at most 3 parts per frequency
+            absparts = float(np.concatenate(mags).sum())
+            total = float(np.abs(Z).sum()) * (1 + 2 * (len(Z) + 8) * U) + 8 * U * absparts
+            a[ci] = (total + float(np.concatenate(errs).sum())) * (1 + 2 * (len(V) + 8) * U)
+        a = (a + self.drop_c)[self.Bmap]                         # (i, j) row of B, k column: a_ijk
+        A = a.reshape(p, p, p)                                   # A[i, j, k] = a_ijk; A_j = A[:, j, :]
+        G = np.einsum("ijk,ijl->kl", A, A)
+        w, V = np.linalg.eigh(G)
+        x = np.abs(V[:, -1]) + 1e-3 / math.sqrt(p)
+        Aa = [[[arb(float(A[i, j, k])) for k in range(p)] for j in range(p)] for i in range(p)]
+        Ga = [[sum((Aa[i][j][k] * Aa[i][j][l] for i in range(p) for j in range(p)), arb(0)) for l in range(p)]
+              for k in range(p)]
+        lam = max(float_up(sum((Ga[k][l] * arb(float(x[l])) for l in range(p)), arb(0)) / arb(float(x[k])))
+                  for k in range(p))
+        return float_up(arb(lam).sqrt())
+
     @staticmethod
     def _patterns(alpha: np.ndarray, pats: np.ndarray) -> np.ndarray:
         index = {tuple(r): n for n, r in enumerate(pats.tolist())}

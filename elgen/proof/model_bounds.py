@@ -533,6 +533,11 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
                 res.seconds += lres.seconds
     root = name in ("k_C", "k_g")
     proven = _sqrt_up(res.proven) if root else res.proven
+    if method == CHRISTOFFEL_METHOD:                  # a search ended early can be above the coefficients' bound
+        glob = ch.coefficient_bound()
+        if glob < proven:
+            method += f"; capped by the bound from |c|'s coefficients, {glob:.6g} (the search reached {proven:.6g})"
+            proven = glob
     if delta:
         proven = float_up(arb(proven) + arb(delta))          # C = C_c + ΔC: ‖C(q, d)‖ <= ‖C_c(q, d)‖ + δ
     cands.insert(0, bnd.full_q(dep, res.point))
