@@ -325,6 +325,23 @@ def test_the_coefficient_bound_of_k_C_by_hand_on_the_two_link_arm():
     assert ch.coefficient_bound() >= math.sqrt(3) * b
 
 
+def test_removing_a_part_of_c_makes_the_coefficient_bound_fail(monkeypatch):
+    """On the two-link arm the coefficient bound equals the unfolding's maximum (at q2 = π/2, |C_j| = A_j), so
+    dropping the −½ ∂_i M_jk part of c = ½(∂_k M_ij + ∂_j M_ik − ∂_i M_jk) must put it below that maximum."""
+    from elgen.proof import christoffel
+    m = elgen.load_spec(SPECS / "paper" / "sim2_directed.toml").agent
+    bnd = AgentBounds(m, m.distinct_param_rows[0])
+    ch, _ = bnd.christoffel()
+    H = bnd.trig.matrix("k_M")
+    fCj = ca.Function("Cj", [m.q_sx], [ca.densify(ca.jacobian(ca.vec(bnd.C), m.dq_sx))])
+    worst = _worst(lambda z: _unfolding_at(m, bnd, fCj, bnd.full_q(H.dep, z)), bnd.lo[H.dep], bnd.hi[H.dep],
+                   np.random.default_rng(12), n=100)
+    assert math.sqrt(worst) <= ch.coefficient_bound()
+    real = christoffel.contributions
+    monkeypatch.setattr(christoffel, "contributions", lambda i, j, k: real(i, j, k)[:2])
+    assert ch.coefficient_bound() < math.sqrt(worst)
+
+
 def test_removing_the_tensor_tail_makes_its_bounds_fail(panda):
     m, bnd = panda
     ch, _ = bnd.christoffel()

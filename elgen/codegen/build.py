@@ -500,6 +500,7 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     (tmp / "example_data.h").write_text(example_data(spec, laws))
     (tmp / "example_main.c").write_text(_csrc("example_main.c"))
     lib_flags = _lib_flags(compiler, (tmp / f"{AGENT_SOURCE}.c").read_text())
+    model_flags = _model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())
     simd_units = []
     if simd_c:                                   # the SIMD form: one unit per instruction set
         (tmp / f"{SIMD_SOURCE}_kernels.c").write_text(simd_c)
@@ -511,11 +512,10 @@ def _compile(spec, laws, agents, layout: dict, compiler: Compiler, tmp: Path, di
     simd_objs = "".join(f" {Path(u).stem}.o" for u, _ in simd_units)
     (tmp / "Makefile").write_text(Template(_csrc("Makefile.in")).substitute(
         cc=" ".join(compiler.command), lib=lib, cflags=" ".join(lib_flags), model=MODEL_SOURCE,
-        model_cflags=" ".join(_model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())),
+        model_cflags=" ".join(model_flags),
         extra=" ".join(compiler.cflags[len(CFLAGS):]) if compiler.cflags[:len(CFLAGS)] == CFLAGS else "",
         ldflags=" ".join(compiler.ldflags), simd_compile=simd_make, simd_objects=simd_objs))
     t0 = time.perf_counter()
-    model_flags = _model_flags(compiler, (tmp / f"{MODEL_SOURCE}.c").read_text())
     log = compiler.compile_units([("elgen_lib.c", lib_flags), (f"{MODEL_SOURCE}.c", model_flags), *simd_units],
                                  lib, cwd=str(tmp))
     compile_s = time.perf_counter() - t0

@@ -172,8 +172,7 @@ class Christoffel:
         a = (a + self.drop_c)[self.Bmap]                         # (i, j) row of B, k column: a_ijk
         A = a.reshape(p, p, p)                                   # A[i, j, k] = a_ijk; A_j = A[:, j, :]
         G = np.einsum("ijk,ijl->kl", A, A)
-        w, V = np.linalg.eigh(G)
-        x = np.abs(V[:, -1]) + 1e-3 / math.sqrt(p)
+        x = np.abs(np.linalg.eigh(G)[1][:, -1]) + 1e-3 / math.sqrt(p)     # near its Perron vector
         Aa = [[[arb(float(A[i, j, k])) for k in range(p)] for j in range(p)] for i in range(p)]
         Ga = [[sum((Aa[i][j][k] * Aa[i][j][l] for i in range(p) for j in range(p)), arb(0)) for l in range(p)]
               for k in range(p)]
