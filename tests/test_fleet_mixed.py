@@ -254,3 +254,13 @@ def test_prove_on_a_mixed_fleet_proves_every_group():
     assert bounds["k_m"] == min(p["k_m"].proven for p in per)
     assert bounds["k_M"] == max(p["k_M"].proven for p in per)
     assert all(sources[k].startswith("proven") and "fleet-wide: group" in sources[k] for k in bounds)
+
+
+def test_adaptive_mixed_fleet_design_checks_each_groups_Lambda():
+    """Λ_i has the group's size r (5 and 4 base parameters): the admissibility design takes each group's own
+    λ_min(Λ_i) (it used to ask for one Λ of every follower at once and stop with an error)."""
+    spec = elgen.load_spec(MIXED_2DOF, {**ADAPTIVE, "controller": {**ADAPTIVE["controller"], "Lambda": 0.7}})
+    d = elgen.design(spec)
+    assert d.gains["lambda_min_Lambda"] == pytest.approx([0.7] * spec.n)
+    row = next(r for r in d.rows if r.name == "Lambda_i > 0")
+    assert row.holds

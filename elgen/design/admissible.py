@@ -67,7 +67,7 @@ def design_adaptive(spec: Spec) -> AdmissibilityDesign:
     rows.append(_min_row("alpha > 0", "eq:r3", c.alpha, 0.0, ">", "reference-velocity gain"))
     lamK = np.linalg.eigvalsh(c.K)[:, 0]
     rows.append(_min_row("K_i > 0", "eq:r9", lamK, 0.0, ">", "smallest eigenvalue of K_i"))
-    lamL = np.linalg.eigvalsh(spec.Lambda)[:, 0]
+    lamL = np.concatenate([np.linalg.eigvalsh(spec.Lambda_of(g))[:, 0] for g in spec.groups])   # per group: r differs
     rows.append(_min_row("Lambda_i > 0", "eq:r17", lamL, 0.0, ">", "smallest eigenvalue of Lambda_i"))
     gains = {"alpha": c.alpha, "lambda_min_K": lamK.tolist(), "lambda_min_Lambda": lamL.tolist()}
     if t is not None:
