@@ -31,7 +31,7 @@ def test_prove_table_and_json(cli_in):
     assert p["bounds"]["k_m"]["sense"] == "lower" and p["bounds"]["k_C"]["sense"] == "upper"
     r = cli_in("check", PAPER / "sim2_directed.toml", "--prove", "--budget", "20")
     assert r.code == 0
-    assert "proven bounds (validated branch-and-bound" in r.out
+    assert "proven bounds (validated over the operating range" in r.out
     for col in ("estimate", "attained", "proven", "gap", "boxes", "time [s]", "peak [MB]", "method"):
         assert col in r.out
     assert "k_C proven" in r.out and "trigonometric form" in r.out

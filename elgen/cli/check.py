@@ -46,26 +46,13 @@ def _print_proof(report) -> None:
     for name, pb in report.proof.items():
         rows.append((name, "lower" if pb.sense == "lower" else "upper", _g(pb.estimate), _g(pb.attained),
                      _g(pb.proven), f"{pb.gap:.2e}" if pb.gap < float("inf") else "inf", str(pb.boxes),
-                     f"{pb.seconds:.2f}", f"{pb.peak_mb:.0f}" if pb.peak_mb else "-", pb.status, _how(pb.method),
+                     f"{pb.seconds:.2f}", f"{pb.peak_mb:.0f}" if pb.peak_mb else "-", pb.status, pb.how,
                      "-" if pb.declared is None else f"{pb.declared:.7g} ({pb.declared_status})"))
     jobs = max((pb.jobs for pb in report.proof.values()), default=1)
     print_table(rows, ["bound", "proves", "estimate", "attained", "proven", "gap", "boxes", "time [s]", "peak [MB]",
                        "status", "method", "declared"],
-                title=f"proven bounds (validated branch-and-bound over the operating range, budget "
+                title=f"proven bounds (validated over the operating range, budget "
                       f"{report.proof_budget:g} s{f', {jobs} processes' if jobs > 1 else ''}):")
-
-
-def _how(method: str) -> str:
-    """The method in a few words (the full text is in the rows above and in --json)."""
-    if method.startswith("structure"):
-        return "structure"
-    if "Christoffel" in method:
-        return "Christoffel tensor of M"
-    if "lifted relaxation" in method:
-        return "lifted relaxation (SDP multiplier)"
-    if "trigonometric" in method:
-        return "trigonometric form"
-    return "affine forms"
 
 
 def _g(x) -> str:

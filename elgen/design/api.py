@@ -17,7 +17,7 @@ def proven_bounds(spec: Spec, budget: float | None = None, progress=None) -> tup
         return _proven_fleet_bounds(spec, budget, progress)
     proofs = prove_spec_bounds(spec, budget=budget, estimates=estimate_bounds(spec.agent), progress=progress)
     bounds = {k: pb.proven for k, pb in proofs.items()}
-    sources = {k: f"proven (branch-and-bound over [agent.range], gap {pb.gap:.2g}, {pb.status})"
+    sources = {k: f"proven over [agent.range] ({pb.how}, gap {pb.gap:.2g}, {pb.status})"
                for k, pb in proofs.items()}
     return bounds, sources, proofs
 
@@ -27,12 +27,13 @@ def _proven_fleet_bounds(spec: Spec, budget: float, progress=None) -> tuple[dict
     extreme over the groups (smallest k_m, largest k_M, k_C, k_g), naming the group that attains it."""
     from ..model.properties import estimate_bounds
     from ..proof import ProofError, prove_bounds
+    from ..proof.storage import agent_storage
     per = []
     for g in spec.groups:
         model = spec.group_model(g)
         try:
             pb = prove_bounds(model, budget=budget / len(spec.groups), estimates=estimate_bounds(model),
-                              progress=progress)
+                              progress=progress, storage=agent_storage(g.agent_spec))
         except ProofError as exc:
             raise spec.sources.error(exc.key or "followers", f"{g.describe()}: {exc.reason}") from None
         per.append((g, pb))
@@ -42,7 +43,7 @@ def _proven_fleet_bounds(spec: Spec, budget: float, progress=None) -> tuple[dict
         g, pb = pick(per, key=lambda gp: gp[1][name].proven)
         b = pb[name]
         bounds[name], proofs[name] = b.proven, b
-        sources[name] = (f"proven (branch-and-bound over [agent.range], gap {b.gap:.2g}, {b.status}; fleet-wide: "
+        sources[name] = (f"proven over [agent.range] ({b.how}, gap {b.gap:.2g}, {b.status}; fleet-wide: "
                          f"{g.describe()})")
     return bounds, sources, proofs
 

@@ -42,12 +42,24 @@ def _matrix(coeffs: list[tuple[np.ndarray, ca.SX | float]]) -> ca.SX:
     return out
 
 
-def axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
-    """Rodrigues: R = cos θ (1 − a aᵀ) + sin θ [a]× + a aᵀ."""
+def rotation_terms(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(C_cos, C_sin, C_1) with R(θ) = C_cos cos θ + C_sin sin θ + C_1 (Rodrigues: 1 − a aᵀ, [a]×, a aᵀ),
+    the exact float constants the model's graph holds."""
     a = _snap(axis)
     aa = np.outer(a, a)
     K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    return _matrix([(_snap(np.eye(3) - aa), ca.cos(angle)), (K, ca.sin(angle)), (_snap(aa), 1.0)])
+    return _snap(np.eye(3) - aa), K, _snap(aa)
+
+
+def axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
+    """Rodrigues: R = cos θ (1 − a aᵀ) + sin θ [a]× + a aᵀ."""
+    Cc, Cs, C1 = rotation_terms(axis)
+    return _matrix([(Cc, ca.cos(angle)), (Cs, ca.sin(angle)), (C1, 1.0)])
+
+
+def joint_frame(b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R0, p0, axis) of a body as the model's graph holds them (R0 and the axis snapped, p0 as read)."""
+    return _snap(b.R0), np.array(b.p0, dtype=float), _snap(b.axis)
 
 
 def _dm(a: np.ndarray) -> ca.DM:

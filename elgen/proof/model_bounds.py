@@ -87,6 +87,22 @@ class ProvenBound:
             return "contradicted"
         return "proven" if v >= self.proven else "not proven"
 
+    @property
+    def how(self) -> str:
+        """The method in a few words (the full text is ``method``)."""
+        m = self.method
+        if m.startswith("structure"):
+            return "structure"
+        if m.startswith("quadratic storage"):
+            return "storage certificate (SDP)"
+        if "Christoffel" in m:
+            return "Christoffel tensor of M"
+        if "lifted relaxation" in m:
+            return "lifted relaxation (SDP multiplier)"
+        if "trigonometric" in m:
+            return "trigonometric form"
+        return "affine forms"
+
     def to_dict(self) -> dict:
         return {"name": self.name, "sense": self.sense, "estimate": self.estimate, "attained": self.attained,
                 "proven": self.proven, "gap": self.gap, "boxes": self.boxes, "seconds": self.seconds,
@@ -173,6 +189,7 @@ class AgentBounds:
 
     def __init__(self, model: AgentModel, params: np.ndarray):
         self.model = model
+        self.params = np.asarray(params, float)
         p = model.dof
         sub = (lambda e: ca.substitute(e, model.p_sx, ca.DM(params))) if model.n_params else (lambda e: e)
         self.M, self.C, self.g = sub(model.M_sx), sub(model.C_sx), sub(model.g_sx)
@@ -559,18 +576,88 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
 
 
 STRUCTURE_ENOUGH = 0.05   # a structural k_m within 5 % of the attained value ends the search for k_m
+STORAGE_ENOUGH = 1e-3     # a storage certificate of k_M / k_m within this of the value attained ends their search
+STORAGE_METHOD = ("quadratic storage of the kinetic energy, joint by joint (elgen.proof.storage: an SDP chooses "
+                  "it, 1-D checks in ball arithmetic prove it)")
+
+
+def _storage_bound(name: str, bnd: AgentBounds, storage, est, progress):
+    """(SearchResult in the bound's own units, k_m negated, over q_2..q_p; or None) and a note, from a storage
+    certificate (elgen.proof.storage). Its attained value: the better of the estimate's point and the certificate's
+    witness."""
+    t0 = time.perf_counter()
+    try:
+        cs = storage(bnd.params, bnd.lo, bnd.hi)
+    except ValueError as exc:
+        return None, str(exc)
+    if cs is None:
+        return None, "not a revolute chain"
+    rng = np.random.default_rng(7)
+    for q in rng.uniform(bnd.lo, bnd.hi, (8, bnd.p)):           # the certificate's M is the model's M
+        Mm = np.asarray(bnd.f_M(q), float)
+        if np.abs(cs.M(q) - Mm).max() > 1e-10 * max(np.abs(Mm).max(), 1.0):
+            return None, "the chain's M differs from the model's"
+    if progress:
+        progress(f"proving {name} by a quadratic storage of the kinetic energy ({bnd.p} joints)")
+    sb = cs.prove("upper" if name == "k_M" else "lower", progress=progress)
+    if not sb.ok:
+        return None, f"the storage certificate failed: {sb.reason}"
+    sign = -1.0 if name == "k_m" else 1.0
+    dep = list(range(1, bnd.p)) if bnd.p > 1 else [0]
+    cands = [cs.witness(sb)[1]]                                  # where the storage's conditions bind
+    if est is not None and est.point.get("q") is not None:
+        q_est = bnd.in_box(np.asarray(est.point["q"], float))
+        if q_est is not None:
+            cands.append(q_est)
+    lam = [np.linalg.eigvalsh(np.asarray(bnd.f_M(q), float)) for q in cands]
+    vals = [sign * float(x[0] if name == "k_m" else x[-1]) for x in lam]          # the model's own M
+    best = int(np.argmax(vals))
+    res = SearchResult(attained=vals[best], point=np.asarray(cands[best], float)[dep],
+                       proven=sign * sb.proven, boxes=sb.intervals, seconds=time.perf_counter() - t0,
+                       status="converged")
+    return res, f"{STORAGE_METHOD}; {sb.rounds} SDP solves, {sb.intervals} intervals"
+
+
+def _search_task(name: str, bnd: AgentBounds, share: float, est, rel_tol: float, progress, jobs: int):
+    """One bound of one parameter row by branch-and-bound: ((SearchResult, bnd, dep, names), method)."""
+    t0 = time.perf_counter()
+    exact_too = name == "k_C" and len(_dependent(bnd.C, bnd.model.q_sx)) + bnd.p - 1 <= SMALL_EXACT_DIM
+    trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress, jobs,
+                        lifted=not exact_too)
+    if trig is not None:
+        res, dep, vnames, method = trig
+        if res.gap <= rel_tol or not exact_too:
+            return (res, bnd, dep, vnames), method
+    prob, odep, onames = bnd.problem(name)
+    rest = max(share - (time.perf_counter() - t0), 1e-3)
+    if progress:
+        progress(f"proving {name} over {', '.join(onames) or 'no coordinates'} (budget {rest:.3g} s)")
+    old = maximise(prob, budget=rest, rel_tol=rel_tol, seeds=_seed(name, est, bnd, odep))
+    if trig is None:
+        return (old, bnd, odep, onames), "branch-and-bound"
+    # both ran (k_C of a small agent): the better proven bound, the larger value attained
+    src = old if old.attained >= res.attained else res
+    both = SearchResult(attained=src.attained, point=src.point, proven=min(res.proven, old.proven),
+                        boxes=res.boxes + old.boxes, seconds=res.seconds + old.seconds,
+                        status=(old if old.proven <= res.proven else res).status, peak_mb=res.peak_mb,
+                        jobs=res.jobs)
+    if old.proven <= res.proven:
+        method = "branch-and-bound"
+    return (both, bnd, odep if src is old else dep, onames if src is old else vnames), method
 
 
 def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates: dict | None = None,
                  rel_tol: float = REL_TOL, names=BOUND_NAMES, progress=None,
-                 floors: dict | None = None, jobs: int = 1) -> dict[str, ProvenBound]:
+                 floors: dict | None = None, jobs: int = 1, storage=None) -> dict[str, ProvenBound]:
     """Proven k_m, k_M, k_C, k_g over the operating range and every follower's parameter values.
 
     ``budget``: wall-time seconds for all of them (a bound that finishes early leaves its time to the
     next); ``estimates``: BoundEstimate's of elgen check (attained values, and the points to report);
     ``floors``: {'k_m': (value, reason)} proven otherwise (elgen.proof.structure): the result is the
     better of it and the branch-and-bound, and the search is skipped when it is within 5 % already;
-    ``jobs``: processes that bound boxes in the searches on exact trigonometric forms (elgen.proof.pool).
+    ``jobs``: processes that bound boxes in the searches on exact trigonometric forms (elgen.proof.pool);
+    ``storage``: for a revolute chain, (params, lo, hi) -> elgen.proof.storage.ChainStorage: k_M and k_m are then
+    proven by its certificate first, and searched only when it is not within STORAGE_ENOUGH of the value attained.
     """
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ProofError(f"the number of processes must be a positive integer, got {jobs!r}", key="--jobs")
@@ -582,7 +669,7 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
     order = [n for n in ("k_g", "k_m", "k_M", "k_C") if n in names]
     floors = dict(floors or {})
     structural = {}
-    if "k_m" in floors and estimates is not None and estimates.get("k_m") is not None:
+    if "k_m" in floors and estimates is not None and estimates.get("k_m") is not None and storage is None:
         v, why = floors["k_m"]
         att = float(estimates["k_m"].estimate)
         if v <= att and (att - v) <= STRUCTURE_ENOUGH * abs(att):
@@ -598,33 +685,33 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
         left = budget - (time.perf_counter() - start)
         share = max(left, 0.0) / (len(tasks) - i)
         est = None if estimates is None else estimates.get(name)
-        t0 = time.perf_counter()
-        exact_too = name == "k_C" and len(_dependent(bnd.C, bnd.model.q_sx)) + bnd.p - 1 <= SMALL_EXACT_DIM
-        trig = _trig_search(name, bnd, share * (0.5 if exact_too else 1.0), est, rel_tol, progress, jobs,
-                            lifted=not exact_too)
-        if trig is not None:
-            res, dep, vnames, methods[name] = trig
-            if res.gap <= rel_tol or not exact_too:
-                results[name].append((res, bnd, dep, vnames))
-                continue
-        prob, odep, onames = bnd.problem(name)
-        rest = max(share - (time.perf_counter() - t0), 1e-3)
-        if progress:
-            progress(f"proving {name} over {', '.join(onames) or 'no coordinates'} (budget {rest:.3g} s)")
-        old = maximise(prob, budget=rest, rel_tol=rel_tol, seeds=_seed(name, est, bnd, odep))
-        if trig is None:
-            methods[name] = "branch-and-bound"
-            results[name].append((old, bnd, odep, onames))
-            continue
-        # both ran (k_C of a small agent): the better proven bound, the larger value attained
-        src = old if old.attained >= res.attained else res
-        both = SearchResult(attained=src.attained, point=src.point, proven=min(res.proven, old.proven),
-                            boxes=res.boxes + old.boxes, seconds=res.seconds + old.seconds,
-                            status=(old if old.proven <= res.proven else res).status, peak_mb=res.peak_mb,
-                            jobs=res.jobs)
-        if old.proven <= res.proven:
-            methods[name] = "branch-and-bound"
-        results[name].append((both, bnd, odep if src is old else dep, onames if src is old else vnames))
+        cert = None
+        if storage is not None and name in ("k_M", "k_m"):
+            cert, note = _storage_bound(name, bnd, storage, est, progress)
+            if cert is not None:
+                dep_c = list(range(1, bnd.p)) if bnd.p > 1 else [0]      # M does not depend on q_1
+                entry_c = (cert, bnd, dep_c, [bnd.model.coordinates[k] for k in dep_c])
+                if cert.gap <= STORAGE_ENOUGH:
+                    methods[name] = note
+                    results[name].append(entry_c)
+                    continue
+                share = max(share - cert.seconds, 1e-3)
+            elif progress:
+                progress(f"{name}: no storage certificate ({note}); searching")
+        entry, method = _search_task(name, bnd, share, est, rel_tol, progress, jobs)
+        if cert is not None:
+            res = entry[0]
+            if cert.proven < res.proven:                  # the certificate is the better bound
+                if res.attained > cert.attained:
+                    cert.attained, cert.point = res.attained, bnd.full_q(entry[2], res.point)[entry_c[2]]
+                cert.boxes += res.boxes
+                cert.seconds += res.seconds
+                entry, method = entry_c, f"{note} (the search reached {(-1 if name == 'k_m' else 1) * res.proven:.6g})"
+            else:
+                res.seconds += cert.seconds
+                method += f" (the storage certificate gave {(-1 if name == 'k_m' else 1) * cert.proven:.6g})"
+        methods[name] = method
+        results[name].append(entry)
     out = {}
     for name in [n for n in BOUND_NAMES if n in order or n in structural]:
         if name in structural:
