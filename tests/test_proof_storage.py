@@ -73,6 +73,7 @@ def test_panda_bounds_contain_sampled_extremes_and_are_within_the_target(panda):
     assert lam_max == pytest.approx(3.975569, abs=1e-4)      # elgen check's optimiser reaches about the same maximum
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed, oblique", [(8, False), (21, True)])
 def test_random_7_joint_chains(tmp_path, seed, oblique):
     """Not always as tight as the Panda: seed 8's λ_max bound is 10.906 where differential evolution finds
@@ -186,3 +187,37 @@ def test_check_prove_uses_the_certificate_for_the_panda(panda):
     q = np.asarray(pb["k_M"].point["q"])
     assert float(np.linalg.eigvalsh(m.M(q, m.distinct_param_rows[0]))[-1]) == pytest.approx(pb["k_M"].attained)
     assert pb["k_m"].proven <= pb["k_m"].attained
+
+
+@pytest.mark.slow
+def test_certificates_on_sub_boxes_close_a_loose_storage(tmp_path):
+    """Seed 8's storage over the whole range is 4 % above the maximum (10.4768, by differential evolution);
+    certificates on halves of the widest joint's range, best first, bring it down and stay above it (11 boxes reach
+    10.487). The whole range's certificate is also checked against sampled values (test_random_7_joint_chains)."""
+    root_max = 10.4768
+    path = tmp_path / "random7.urdf"
+    path.write_text(_chain_urdf(np.random.default_rng(8)))
+    spec = urdf_spec(path, gravity=0.0, base="l0", tip="l7")
+    m, b, cs = _storage(spec)
+    root = cs.prove("upper")
+    assert root.proven > root_max * 1.03                         # the loose storage this test is about
+    sb, best, q, boxes = cs.prove_split("upper", budget=math.inf, tol=1e-3, max_boxes=3)
+    assert boxes == 3 and sb.ok
+    assert root_max <= sb.proven < root.proven - 0.2              # measured: 10.906 -> 10.655 on 3 boxes
+    assert best == pytest.approx(float(np.linalg.eigvalsh(m.M(q, b.params))[-1]), rel=1e-12) and best <= sb.proven
+
+
+def test_the_planar_two_link_arm_by_hand_and_on_sub_boxes():
+    """M(q2) = [[a + 2b cos q2, d + b cos q2], [d + b cos q2, d]]: both extreme eigenvalues are at q2 = 0 for
+    this arm (docs/proofs.md: k_m and k_M are the eigenvalues of M(0)), so the bounds are those numbers.
+    Certificates on sub-boxes keep them: every leaf's bound is between the value attained and the whole range's."""
+    from conftest import AGENTS
+    spec = urdf_spec(AGENTS / "two_link_planar.urdf", gravity=0.0, base="base", tip="link2")
+    m, b, cs = _storage(spec)
+    lam_max = float(np.linalg.eigvalsh(m.M(np.zeros(2), b.params))[-1])
+    lam_min = float(np.linalg.eigvalsh(m.M(np.zeros(2), b.params))[0])
+    up, low = cs.prove("upper"), cs.prove("lower")
+    assert lam_max <= up.proven <= lam_max * (1 + 1e-4) and lam_min * (1 - 1e-4) <= low.proven <= lam_min
+    sb, best, q, boxes = cs.prove_split("upper", budget=math.inf, tol=0.0, max_boxes=3)
+    assert boxes == 3 and best <= lam_max + 1e-12 and lam_max <= sb.proven <= up.proven
+    assert abs(best - lam_max) < 1e-9 * lam_max                 # the witness finds q2 = 0

@@ -577,11 +577,12 @@ def _trig_search(name: str, bnd: "AgentBounds", share: float, est, rel_tol: floa
 
 STRUCTURE_ENOUGH = 0.05   # a structural k_m within 5 % of the attained value ends the search for k_m
 STORAGE_ENOUGH = 1e-3     # a storage certificate of k_M / k_m within this of the value attained ends their search
+STORAGE_SPLIT = 0.5       # ... else certificates on sub-boxes may use this part of the bound's budget first
 STORAGE_METHOD = ("quadratic storage of the kinetic energy, joint by joint (elgen.proof.storage: an SDP chooses "
                   "it, 1-D checks in ball arithmetic prove it)")
 
 
-def _storage_bound(name: str, bnd: AgentBounds, storage, est, progress):
+def _storage_bound(name: str, bnd: AgentBounds, storage, est, progress, share: float = 0.0):
     """(SearchResult in the bound's own units, k_m negated, over q_2..q_p; or None) and a note, from a storage
     certificate (elgen.proof.storage). Its attained value: the better of the estimate's point and the certificate's
     witness."""
@@ -599,12 +600,14 @@ def _storage_bound(name: str, bnd: AgentBounds, storage, est, progress):
             return None, "the chain's M differs from the model's"
     if progress:
         progress(f"proving {name} by a quadratic storage of the kinetic energy ({bnd.p} joints)")
-    sb = cs.prove("upper" if name == "k_M" else "lower", progress=progress)
+    sign = -1.0 if name == "k_m" else 1.0
+    att = None if est is None else float(est.estimate)
+    sb, _, q_w, boxes = cs.prove_split("upper" if name == "k_M" else "lower", budget=STORAGE_SPLIT * share,
+                                       tol=STORAGE_ENOUGH, attained=att, progress=progress)
     if not sb.ok:
         return None, f"the storage certificate failed: {sb.reason}"
-    sign = -1.0 if name == "k_m" else 1.0
     dep = list(range(1, bnd.p)) if bnd.p > 1 else [0]
-    cands = [cs.witness(sb)[1]]                                  # where the storage's conditions bind
+    cands = [q_w]                                                # where the storage's conditions bind
     if est is not None and est.point.get("q") is not None:
         q_est = bnd.in_box(np.asarray(est.point["q"], float))
         if q_est is not None:
@@ -615,7 +618,8 @@ def _storage_bound(name: str, bnd: AgentBounds, storage, est, progress):
     res = SearchResult(attained=vals[best], point=np.asarray(cands[best], float)[dep],
                        proven=sign * sb.proven, boxes=sb.intervals, seconds=time.perf_counter() - t0,
                        status="converged")
-    return res, f"{STORAGE_METHOD}; {sb.rounds} SDP solves, {sb.intervals} intervals"
+    split = f", on {boxes} sub-boxes of the range" if boxes > 1 else ""
+    return res, f"{STORAGE_METHOD}; {sb.rounds} SDP solves, {sb.intervals} intervals{split}"
 
 
 def _search_task(name: str, bnd: AgentBounds, share: float, est, rel_tol: float, progress, jobs: int):
@@ -687,7 +691,7 @@ def prove_bounds(model: AgentModel, *, budget: float = DEFAULT_BUDGET, estimates
         est = None if estimates is None else estimates.get(name)
         cert = None
         if storage is not None and name in ("k_M", "k_m"):
-            cert, note = _storage_bound(name, bnd, storage, est, progress)
+            cert, note = _storage_bound(name, bnd, storage, est, progress, share)
             if cert is not None:
                 dep_c = list(range(1, bnd.p)) if bnd.p > 1 else [0]      # M does not depend on q_1
                 entry_c = (cert, bnd, dep_c, [bnd.model.coordinates[k] for k in dep_c])

@@ -23,6 +23,8 @@ fails is halved. For the one model elgen builds: the same snapped rotations and 
 """
 from __future__ import annotations
 
+import copy
+import heapq
 import math
 import time
 from dataclasses import dataclass
@@ -376,6 +378,57 @@ class ChainStorage:
                              f"{'<=' if sigma > 0 else '>='} {tval:.7g} ({rounds} SDP solves, {tot} intervals)")
                 return StorageBound(sense, tval, t, tot, rounds, time.perf_counter() - t0, Q=Q)
         return StorageBound(sense, None, None, tot, rounds, time.perf_counter() - t0, reason=why)
+
+
+    def restricted(self, lo: np.ndarray, hi: np.ndarray) -> "ChainStorage":
+        """The same chain over a sub-box of the joint ranges."""
+        out = copy.copy(self)
+        out.lo, out.hi = np.asarray(lo, float), np.asarray(hi, float)
+        return out
+
+    def prove_split(self, sense: str, budget: float, tol: float = 1e-3, attained: float | None = None,
+                    progress=None, max_boxes: int = 10_000) -> tuple["StorageBound", float, np.ndarray, int]:
+        """Best-first over sub-boxes of q_2..q_n, each bounded by its own certificate (a child whose
+        certificate fails keeps its parent's). The largest bound among the leaves, which cover the box, is
+        proven. Stops when it is within ``tol`` of the best value attained (witnesses, or ``attained``) or
+        after ``budget`` seconds or ``max_boxes`` certificates. Returns (bound, attained, its q, boxes)."""
+        t0 = time.perf_counter()
+        sigma = 1 if sense == "upper" else -1
+        root = self.prove(sense)
+        if not root.ok:
+            return root, math.nan, 0.5 * (self.lo + self.hi), 1
+        best, best_q = self.witness(root)
+        if attained is not None and sigma * attained > sigma * best:
+            best = attained
+        heap = [(-sigma * root.proven, 0, self.lo.copy(), self.hi.copy())]
+        count, intervals, rounds = 1, root.intervals, root.rounds
+
+        def gap():
+            return sigma * (-sigma * heap[0][0] - best) / max(abs(best), 1e-300)
+        while gap() > tol and time.perf_counter() - t0 < budget and self.n > 1 and count + 2 <= max_boxes:
+            neg, _, lo, hi = heapq.heappop(heap)
+            j = 1 + int(np.argmax((hi - lo)[1:]))               # the widest of q_2..q_n
+            mid = 0.5 * (lo[j] + hi[j])
+            for a, b in ((lo[j], mid), (mid, hi[j])):
+                clo, chi = lo.copy(), hi.copy()
+                clo[j], chi[j] = a, b
+                sub = self.restricted(clo, chi)
+                r = sub.prove(sense)
+                count += 1
+                intervals, rounds = intervals + r.intervals, rounds + r.rounds
+                bound = -sigma * neg
+                if r.ok:
+                    bound = min(bound, r.proven) if sigma > 0 else max(bound, r.proven)
+                    w, q = sub.witness(r)
+                    if sigma * w > sigma * best:
+                        best, best_q = w, q
+                heapq.heappush(heap, (-sigma * bound, count, clo, chi))
+            if progress:
+                progress(f"storage certificates on {count} boxes: {-sigma * heap[0][0]:.7g} (attained {best:.7g})")
+        top = -sigma * heap[0][0]
+        sb = StorageBound(sense, top, None, intervals, rounds, time.perf_counter() - t0,
+                          Q=root.Q if count == 1 else None)
+        return sb, best, best_q, count
 
 
 def chain_storage(spec):
