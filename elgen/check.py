@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -19,6 +19,7 @@ class CheckReport:
     proof: dict | None = None              # name -> ProvenBound (elgen check --prove)
     proof_budget: float | None = None
     proof_rows: list[PropertyRow] = field(default_factory=list)
+    proof_groups: list = field(default_factory=list)    # mixed fleets: (FollowerGroup, {name: ProvenBound}) per group
     groups: list = field(default_factory=list)      # mixed fleets: (FollowerGroup, PropertyReport) per group
     fleet: dict = field(default_factory=dict)       # mixed fleets: name -> (value, group index) fleet-wide
 
@@ -58,6 +59,10 @@ class CheckReport:
             d["proof"] = {"budget_s": self.proof_budget,
                           "bounds": {k: v.to_dict() for k, v in self.proof.items()},
                           "rows": [asdict(r) for r in self.proof_rows]}
+            if self.proof_groups:        # mixed fleets: "bounds" are the fleet-wide extremes of these
+                d["proof"]["groups"] = [{"group": g.index, "name": g.name,
+                                         "bounds": {k: v.to_dict() for k, v in pbs.items()}}
+                                        for g, pbs in self.proof_groups]
         return d
 
 
@@ -137,7 +142,7 @@ def check(spec: Spec, *, samples: int = 2000, starts: int = 8, seed: int = 0, pr
     ``prove``: also prove k_m, k_M, k_C, k_g by validated branch-and-bound (elgen.proof) within
     ``budget`` seconds (default elgen.proof.DEFAULT_BUDGET), bounding boxes in ``jobs`` processes."""
     if spec.mixed:
-        return _check_fleet(spec, samples, starts, seed, prove)
+        return _check_fleet(spec, samples, starts, seed, prove, budget, progress, jobs)
     props = check_properties(spec.agent, samples=samples, starts=starts, seed=seed)
     rep = CheckReport(spec=spec.name, properties=props, network=network_rows(spec),
                       assumptions=assumption_rows(spec, props))
@@ -150,13 +155,11 @@ def check(spec: Spec, *, samples: int = 2000, starts: int = 8, seed: int = 0, pr
     return rep
 
 
-def _check_fleet(spec: Spec, samples: int, starts: int, seed: int, prove: bool) -> CheckReport:
+def _check_fleet(spec: Spec, samples: int, starts: int, seed: int, prove: bool, budget: float | None = None,
+                 progress=None, jobs: int = 1) -> CheckReport:
     """P1–P6 of every follower group's model, and the fleet-wide bounds (the smallest k_m, the largest k_M,
-    k_C, k_g over the groups, with the group attaining each)."""
-    if prove:
-        raise spec.sources.error("followers", "--prove proves one agent model's bounds; prove each group's with "
-                                 "elgen check --prove on a spec of that group's agent (the fleet-wide bounds are "
-                                 "their extremes)")
+    k_C, k_g over the groups, with the group attaining each). ``prove``: each group's bounds proven, the budget
+    shared; the fleet-wide proven bounds are their extremes."""
     groups = [(g, check_properties(spec.group_model(g), samples=samples, starts=starts, seed=seed)) for g in spec.groups]
     fleet = {}
     for name in ("k_m", "k_M", "k_C", "k_g"):
@@ -164,5 +167,16 @@ def _check_fleet(spec: Spec, samples: int, starts: int, seed: int, prove: bool) 
         k = int(np.argmin(vals) if name == "k_m" else np.argmax(vals))
         fleet[name] = (float(vals[k]), k)
     props = groups[0][1]
-    return CheckReport(spec=spec.name, properties=props, network=network_rows(spec),
-                       assumptions=assumption_rows(spec, props, kg=fleet["k_g"][0]), groups=groups, fleet=fleet)
+    rep = CheckReport(spec=spec.name, properties=props, network=network_rows(spec),
+                      assumptions=assumption_rows(spec, props, kg=fleet["k_g"][0]), groups=groups, fleet=fleet)
+    if prove:
+        from .proof import DEFAULT_BUDGET, fleet_extremes, prove_fleet_bounds
+        b = DEFAULT_BUDGET if budget is None else budget
+        per = prove_fleet_bounds(spec, budget=b, estimates=[pr.bounds for _, pr in groups], progress=progress,
+                                 jobs=jobs)
+        rep.proof_groups = per
+        rep.proof = {name: pb for name, (pb, _) in fleet_extremes(per).items()}
+        rep.proof_budget = b
+        rep.proof_rows = [replace(r, name=f"{g.describe()}: {r.name}")
+                          for g, pbs in per for r in proof_rows(pbs)]
+    return rep

@@ -264,3 +264,26 @@ def test_adaptive_mixed_fleet_design_checks_each_groups_Lambda():
     assert d.gains["lambda_min_Lambda"] == pytest.approx([0.7] * spec.n)
     row = next(r for r in d.rows if r.name == "Lambda_i > 0")
     assert row.holds
+
+
+def test_check_prove_on_a_mixed_fleet_proves_each_group(cli):
+    """elgen check --prove on a mixed fleet (it stopped with an error): one table per group, each group's bounds
+    those of its own model, the fleet-wide ones their extremes, and the JSON with both."""
+    from elgen.proof import prove_bounds
+    spec = elgen.load_spec(MIXED_2DOF)
+    rep = elgen.check(spec, prove=True, budget=20)
+    assert [g.index for g, _ in rep.proof_groups] == [1, 2]
+    for g, pbs in rep.proof_groups:
+        own = prove_bounds(spec.group_model(g), budget=10)
+        for name in ("k_m", "k_M", "k_C", "k_g"):
+            assert pbs[name].proven == pytest.approx(own[name].proven, rel=1e-3)
+    assert rep.proof["k_m"].proven == min(p["k_m"].proven for _, p in rep.proof_groups)
+    assert rep.proof["k_C"].proven == max(p["k_C"].proven for _, p in rep.proof_groups)
+    assert sum(r.name.startswith("group 2") for r in rep.proof_rows) == 4 and rep.ok
+    r = cli("check", MIXED_2DOF, "--prove", "--budget", "20", "--json")
+    assert r.code == 0, r
+    d = json.loads(r.out)["proof"]
+    assert [x["group"] for x in d["groups"]] == [1, 2]
+    assert d["bounds"]["k_M"]["proven"] == max(x["bounds"]["k_M"]["proven"] for x in d["groups"])
+    r = cli("check", MIXED_2DOF, "--prove", "--budget", "20")
+    assert r.code == 0 and r.out.count("proven bounds (validated") == 2 and "fleet-wide proven bounds: k_m" in r.out

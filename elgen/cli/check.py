@@ -42,17 +42,27 @@ def _check_budget(args) -> None:
 
 
 def _print_proof(report) -> None:
-    rows = []
-    for name, pb in report.proof.items():
-        rows.append((name, "lower" if pb.sense == "lower" else "upper", _g(pb.estimate), _g(pb.attained),
-                     _g(pb.proven), f"{pb.gap:.2e}" if pb.gap < float("inf") else "inf", str(pb.boxes),
-                     f"{pb.seconds:.2f}", f"{pb.peak_mb:.0f}" if pb.peak_mb else "-", pb.status, pb.how,
-                     "-" if pb.declared is None else f"{pb.declared:.7g} ({pb.declared_status})"))
-    jobs = max((pb.jobs for pb in report.proof.values()), default=1)
-    print_table(rows, ["bound", "proves", "estimate", "attained", "proven", "gap", "boxes", "time [s]", "peak [MB]",
-                       "status", "method", "declared"],
-                title=f"proven bounds (validated over the operating range, budget "
-                      f"{report.proof_budget:g} s{f', {jobs} processes' if jobs > 1 else ''}):")
+    """The proven bounds' table (a mixed fleet: one per group, then the fleet-wide extremes)."""
+    tables = [(None, report.proof)] if not report.proof_groups else list(report.proof_groups)
+    jobs = max((pb.jobs for _, pbs in tables for pb in pbs.values()), default=1)
+    for g, proof in tables:
+        rows = []
+        for name, pb in proof.items():
+            rows.append((name, "lower" if pb.sense == "lower" else "upper", _g(pb.estimate), _g(pb.attained),
+                         _g(pb.proven), f"{pb.gap:.2e}" if pb.gap < float("inf") else "inf", str(pb.boxes),
+                         f"{pb.seconds:.2f}", f"{pb.peak_mb:.0f}" if pb.peak_mb else "-", pb.status, pb.how,
+                         "-" if pb.declared is None else f"{pb.declared:.7g} ({pb.declared_status})"))
+        who = "" if g is None else f"{g.describe()}: "
+        print_table(rows, ["bound", "proves", "estimate", "attained", "proven", "gap", "boxes", "time [s]",
+                           "peak [MB]", "status", "method", "declared"],
+                    title=f"{who}proven bounds (validated over the operating range, budget "
+                          f"{report.proof_budget:g} s{' for the fleet' if g is not None else ''}"
+                          f"{f', {jobs} processes' if jobs > 1 else ''}):")
+    if report.proof_groups:
+        from ..proof import fleet_extremes
+        ext = fleet_extremes(report.proof_groups)
+        print("fleet-wide proven bounds: " + ", ".join(f"{n} = {pb.proven:.7g} ({g.describe()})"
+                                                       for n, (pb, g) in ext.items()))
 
 
 def _g(x) -> str:

@@ -25,23 +25,9 @@ def proven_bounds(spec: Spec, budget: float | None = None, progress=None) -> tup
 def _proven_fleet_bounds(spec: Spec, budget: float, progress=None) -> tuple[dict, dict, dict]:
     """A mixed fleet: each group's k_m, k_M, k_C, k_g proven (the budget shared), the fleet-wide bound the
     extreme over the groups (smallest k_m, largest k_M, k_C, k_g), naming the group that attains it."""
-    from ..model.properties import estimate_bounds
-    from ..proof import ProofError, prove_bounds
-    from ..proof.storage import agent_storage
-    per = []
-    for g in spec.groups:
-        model = spec.group_model(g)
-        try:
-            pb = prove_bounds(model, budget=budget / len(spec.groups), estimates=estimate_bounds(model),
-                              progress=progress, storage=agent_storage(g.agent_spec))
-        except ProofError as exc:
-            raise spec.sources.error(exc.key or "followers", f"{g.describe()}: {exc.reason}") from None
-        per.append((g, pb))
+    from ..proof import fleet_extremes, prove_fleet_bounds
     bounds, sources, proofs = {}, {}, {}
-    for name in ("k_m", "k_M", "k_C", "k_g"):
-        pick = min if name == "k_m" else max
-        g, pb = pick(per, key=lambda gp: gp[1][name].proven)
-        b = pb[name]
+    for name, (b, g) in fleet_extremes(prove_fleet_bounds(spec, budget=budget, progress=progress)).items():
         bounds[name], proofs[name] = b.proven, b
         sources[name] = (f"proven over [agent.range] ({b.how}, gap {b.gap:.2g}, {b.status}; fleet-wide: "
                          f"{g.describe()})")

@@ -37,5 +37,35 @@ def prove_spec_bounds(spec, *, budget: float = DEFAULT_BUDGET, estimates=None, p
         raise
 
 
+def prove_fleet_bounds(spec, *, budget: float = DEFAULT_BUDGET, estimates=None, progress=None, jobs: int = 1) -> list:
+    """A mixed fleet: [(FollowerGroup, {name: ProvenBound})], each group's model proven with the budget shared
+    (``estimates``: one estimate dict per group, else elgen.model.properties.estimate_bounds of its model). A
+    ProofError becomes a SpecError naming the group."""
+    from ..model.properties import estimate_bounds
+    from .storage import agent_storage
+    per = []
+    for i, g in enumerate(spec.groups):
+        model = spec.group_model(g)
+        est = estimate_bounds(model) if estimates is None else estimates[i]
+        try:
+            pb = prove_bounds(model, budget=budget / len(spec.groups), estimates=est, progress=progress, jobs=jobs,
+                              storage=agent_storage(g.agent_spec))
+        except ProofError as exc:
+            raise spec.sources.error(exc.key or "followers", f"{g.describe()}: {exc.reason}") from None
+        per.append((g, pb))
+    return per
+
+
+def fleet_extremes(per: list) -> dict:
+    """name -> (ProvenBound, FollowerGroup): the smallest proven k_m and the largest k_M, k_C, k_g over the groups
+    (every follower's model satisfies them)."""
+    out = {}
+    for name in BOUND_NAMES:
+        pick = min if name == "k_m" else max
+        g, pb = pick(per, key=lambda gp: gp[1][name].proven)
+        out[name] = (pb[name], g)
+    return out
+
+
 __all__ = ["ProofError", "BOUND_NAMES", "DEFAULT_BUDGET", "ProvenBound", "prove_bounds", "prove_spec_bounds",
-           "BallFunction"]
+           "prove_fleet_bounds", "fleet_extremes", "BallFunction"]
