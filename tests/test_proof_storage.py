@@ -221,3 +221,18 @@ def test_the_planar_two_link_arm_by_hand_and_on_sub_boxes():
     sb, best, q, boxes = cs.prove_split("upper", budget=math.inf, tol=0.0, max_boxes=3)
     assert boxes == 3 and best <= lam_max + 1e-12 and lam_max <= sb.proven <= up.proven
     assert abs(best - lam_max) < 1e-9 * lam_max                 # the witness finds q2 = 0
+
+
+def test_the_ur5e_certificate_and_the_taylor_search_agree():
+    """Two independent proofs of the UR5e's k_M: the storage certificate and the branch-and-bound on M's exact
+    trigonometric form (prove_bounds without storage). Each proven bound is at least what the other attains, and
+    both are within 2·10⁻⁴ of each other (measured 5.335611 and 5.335970)."""
+    from elgen.proof import prove_bounds
+    spec = elgen.load_spec(SPECS / "examples" / "ur5e_constant_gain.toml")
+    m, b, cs = _storage(spec)
+    up = cs.prove("upper")
+    w, _ = cs.witness(up)
+    search = prove_bounds(m, budget=30.0, names=("k_M",), estimates=estimate_bounds(m, starts=2))["k_M"]
+    assert search.method.startswith("branch-and-bound on the exact trigonometric form")
+    assert up.proven >= search.attained and search.proven >= w
+    assert abs(up.proven - search.proven) <= 2e-4 * search.proven
