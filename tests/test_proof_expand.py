@@ -84,16 +84,18 @@ def chains(tmp_path_factory):
     return [_chain(tmp_path_factory, 8)]
 
 
-def _worst(f, lo, hi, rng, n=400):
-    """The largest value of f on the box found by sampling (corners included) and a local optimiser
-    (Nelder–Mead, clipped to the box) started from the best samples."""
+def _worst(f, lo, hi, rng, n=400, extra=None, starts=2, maxiter=300):
+    """The largest value of f on the box found by sampling (corners included, and the points ``extra``) and a
+    local optimiser (Nelder–Mead, clipped to the box) started from the ``starts`` best samples."""
     z = rng.uniform(lo, hi, (n, lo.size))
     z[0], z[1] = lo, hi
+    if extra is not None:
+        z = np.vstack([z, extra])
     v = np.array([f(x) for x in z])
     best = float(v.max())
-    for x0 in z[np.argsort(v)[-2:]]:
+    for x0 in z[np.argsort(v)[-starts:]]:
         r = minimize(lambda x: -f(np.clip(x, lo, hi)), x0, method="Nelder-Mead",
-                     options={"maxiter": 300, "xatol": 1e-10, "fatol": 1e-14})
+                     options={"maxiter": maxiter, "xatol": 1e-10, "fatol": 1e-14})
         best = max(best, -float(r.fun))
     return best
 

@@ -10,7 +10,6 @@ import math
 import numpy as np
 import pytest
 from flint import arb, arb_mat
-from scipy.optimize import minimize
 
 import elgen
 from elgen.model.properties import estimate_bounds
@@ -19,7 +18,7 @@ from elgen.proof.model_bounds import AgentBounds, _storage_bound
 from elgen.proof.storage import ChainStorage, chain_storage, interval_positive
 
 from conftest import SPECS
-from test_proof_expand import _chain_urdf
+from test_proof_expand import _chain_urdf, _worst
 from urdf_cases import urdf_spec
 
 
@@ -37,17 +36,10 @@ def panda():
 
 
 def _extreme(f, lo, hi, rng, n=300):
-    """max of f on the box: samples and every corner in q_2..q_p, then Nelder–Mead from the three best, clipped."""
-    z = rng.uniform(lo, hi, (n, lo.size))
+    """max of f on the box: samples and every corner in q_2..q_p, then Nelder–Mead from the three best."""
     corners = np.array(list(itertools.product(*[(a, b) for a, b in zip(lo[1:], hi[1:])])))
-    z = np.vstack([z, np.c_[np.full(len(corners), 0.5 * (lo[0] + hi[0])), corners]])
-    v = np.array([f(x) for x in z])
-    best = float(v.max())
-    for x0 in z[np.argsort(v)[-3:]]:
-        r = minimize(lambda x: -f(np.clip(x, lo, hi)), x0, method="Nelder-Mead",
-                     options={"maxiter": 600, "xatol": 1e-10, "fatol": 1e-14})
-        best = max(best, -float(r.fun))
-    return best
+    return _worst(f, lo, hi, rng, n=n, extra=np.c_[np.full(len(corners), 0.5 * (lo[0] + hi[0])), corners],
+                  starts=3, maxiter=600)
 
 
 def _check_chain(m, b, cs, up, low, rng, gap):

@@ -53,7 +53,6 @@ class StorageBound:
 
     sense: str
     proven: float | None
-    sdp_value: float | None       # the SDP's t (before the proof's margin)
     intervals: int                # 1-D intervals proven positive definite
     rounds: int                   # SDP solves
     seconds: float
@@ -70,16 +69,9 @@ def _skew(p):
 
 
 def spatial_inertia_float(pi: np.ndarray) -> np.ndarray:
-    """𝕄 = [[I_o, [m c]×], [[m c]×ᵀ, m 1]] of the standard parameters (m, mx, my, mz, Ixx, Ixy, Iyy, Ixz,
-    Iyz, Izz), as in elgen.proof.structure.spatial_inertia (each entry one parameter, exact)."""
-    m, mx, my, mz, ixx, ixy, iyy, ixz, iyz, izz = (float(v) for v in pi)
-    S = _skew((mx, my, mz))
-    out = np.zeros((6, 6))
-    out[:3, :3] = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
-    out[:3, 3:] = S
-    out[3:, :3] = S.T
-    out[3:, 3:] = m * np.eye(3)
-    return out
+    """elgen.proof.structure.spatial_inertia in floats (each entry is one parameter or its negation: exact)."""
+    from .structure import spatial_inertia
+    return np.array([[float(x.mid()) for x in row] for row in spatial_inertia(pi)])
 
 
 def _fro(X: arb_mat) -> arb:
@@ -331,7 +323,7 @@ class ChainStorage:
         if n == 1:                                             # M = s_1ᵀ𝕄_1 s_1 + a_1: a constant
             v = arb(float(self.stages[0].s @ self.Mk[0] @ self.stages[0].s)) + arb(float(self.a[0]))
             val = float_up(v) if sigma > 0 else float_down(v)
-            return StorageBound(sense, val, val, 0, 0, time.perf_counter() - t0)
+            return StorageBound(sense, val, 0, 0, time.perf_counter() - t0)
         samples = [np.linspace(self.lo[k], self.hi[k], SAMPLES) for k in range(n)]
         rng = np.random.default_rng(0)
         lam = [np.linalg.eigvalsh(self.M(q))[[0, -1]] for q in rng.uniform(self.lo, self.hi, (64, n))]
@@ -340,7 +332,7 @@ class ChainStorage:
         margin = max(MARGIN * abs(own), SOLVER_FLOOR * size, 1e-300)   # the bound's own size, above the SDP's accuracy
         rounds = 0
         tot = 0
-        why = "the SDP found no storage"
+        why = f"no storage proven in {ROUNDS} SDP solves"
         while rounds < ROUNDS:
             rounds += 1
             sol = self._solve(samples, sigma, margin)
@@ -376,8 +368,8 @@ class ChainStorage:
                 if progress:
                     progress(f"storage certificate: {'λ_max' if sigma > 0 else 'λ_min'}(M) "
                              f"{'<=' if sigma > 0 else '>='} {tval:.7g} ({rounds} SDP solves, {tot} intervals)")
-                return StorageBound(sense, tval, t, tot, rounds, time.perf_counter() - t0, Q=Q)
-        return StorageBound(sense, None, None, tot, rounds, time.perf_counter() - t0, reason=why)
+                return StorageBound(sense, tval, tot, rounds, time.perf_counter() - t0, Q=Q)
+        return StorageBound(sense, None, tot, rounds, time.perf_counter() - t0, reason=why)
 
 
     def restricted(self, lo: np.ndarray, hi: np.ndarray) -> "ChainStorage":
@@ -426,7 +418,7 @@ class ChainStorage:
             if progress:
                 progress(f"storage certificates on {count} boxes: {-sigma * heap[0][0]:.7g} (attained {best:.7g})")
         top = -sigma * heap[0][0]
-        sb = StorageBound(sense, top, None, intervals, rounds, time.perf_counter() - t0,
+        sb = StorageBound(sense, top, intervals, rounds, time.perf_counter() - t0,
                           Q=root.Q if count == 1 else None)
         return sb, best, best_q, count
 
